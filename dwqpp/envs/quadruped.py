@@ -1,0 +1,422 @@
+"""A batched TorchRL env of a quadruped tracking velocity commands on procedural terrain (DreamWaQ++ Sec. Implementation).
+
+N robots live in one MuJoCo world (the terrain grid) as N independent simulations stepped natively by a
+:class:`~dwqpp.envs.backend.SimBackend`. The env emits the observation keys of :mod:`dwqpp.envs.layout`; the paper's
+observation pipeline (memory, bias, delay, noise, history) lives in :mod:`dwqpp.transforms`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+from tensordict import TensorDict, TensorDictBase
+from torch import Tensor
+from torchrl.data import Categorical, Composite, Unbounded
+from torchrl.envs import EnvBase
+
+from dwqpp.envs import layout
+from dwqpp.envs import rewards as R
+from dwqpp.envs.backend import MujocoBatchBackend, SimBackend
+from dwqpp.envs.commands import CommandCfg, sample_commands
+from dwqpp.envs.observations import PRIVILEGED_DIM, base_state, privileged_obs, proprio_obs
+from dwqpp.envs.randomization import RandomizationCfg, sample_physics
+from dwqpp.envs.robot import RobotSpec, go1_spec
+from dwqpp.envs.rotations import quat_from_euler, quat_to_matrix, rotate, yaw_of
+from dwqpp.envs.scene import PhysicsCfg, build_scene
+from dwqpp.envs.sensors import HeightScanCfg, SensorCfg, height_scan_offsets, sensor_rays
+from dwqpp.envs.terrain import TerrainCfg, TerrainData, generate_terrain, height_at_torch
+from dwqpp.envs.terrain_curriculum import update_levels
+
+
+@dataclass(frozen=True, kw_only=True)
+class QuadrupedCfg:
+    """Everything that defines the task. Variants: ``dataclasses.replace(cfg, num_envs=1024)``."""
+
+    num_envs: int = 64
+    robot: RobotSpec = field(default_factory=go1_spec)
+    physics: PhysicsCfg = PhysicsCfg()
+    terrain: TerrainCfg = TerrainCfg()
+    randomization: RandomizationCfg = RandomizationCfg()
+    rewards: R.RewardCfg = R.RewardCfg()
+    commands: CommandCfg = CommandCfg()
+    sensor: SensorCfg = SensorCfg()
+    height_scan: HeightScanCfg = HeightScanCfg()
+    camera: bool = True                   # ray-cast the exteroceptive sensor (False: blind env, no point keys)
+    episode_length_s: float = 20.0        # time-out, marked as truncation [s]
+    max_tilt: float = 1.0                 # terminate when the body tilts more than this [rad]
+    curriculum: bool = True               # game-style terrain curriculum
+    max_init_level: int = 0               # robots start on levels [0, max_init_level]
+    nthread: int = 0                      # native physics threads (0 = all cores)
+
+    def __post_init__(self) -> None:
+        if not (1 <= self.num_envs <= 65536):
+            raise ValueError(f"num_envs must be in [1, 65536], got {self.num_envs}")
+        if not (1.0 <= self.episode_length_s <= 3600.0):
+            raise ValueError(f"episode_length_s must be in [1, 3600] s, got {self.episode_length_s}")
+        if not (0.1 <= self.max_tilt <= np.pi):
+            raise ValueError(f"max_tilt must be in [0.1, pi] rad, got {self.max_tilt}")
+        if not (0 <= self.max_init_level < self.terrain.num_levels):
+            raise ValueError(f"max_init_level must be in [0, {self.terrain.num_levels - 1}], got {self.max_init_level}")
+        if self.nthread < 0:
+            raise ValueError(f"nthread must be >= 0, got {self.nthread}")
+
+    @property
+    def max_episode_steps(self) -> int:
+        return round(self.episode_length_s / self.physics.control_dt)
+
+
+INFO_KEYS = ("calf_collisions", "thigh_collisions", "distance", "terrain_level", "nonfinite_resets")
+
+
+class QuadrupedEnv(EnvBase):
+    """Velocity-tracking quadruped, ``batch_size=[N]``. Auto-reset by TorchRL's ``_reset`` mask, partial resets ok.
+
+    Args:
+        cfg: the task.
+        terrain: a pre-built terrain (evaluation scenarios); by default generated from ``cfg.terrain``.
+        seed: seeds the env's own generator (commands, randomization, spawn).
+    """
+
+    def __init__(self, cfg: QuadrupedCfg, *, terrain: TerrainData | None = None, seed: int = 0) -> None:
+        super().__init__(batch_size=torch.Size([cfg.num_envs]), device="cpu")
+        self.cfg = cfg
+        self._gen = torch.Generator().manual_seed(seed)
+        self.terrain = terrain if terrain is not None else generate_terrain(cfg.terrain, rng=np.random.default_rng(seed))
+        model, index = build_scene(cfg.robot, self.terrain, cfg.physics)
+        self.model, self.index = model, index
+        self.sim: SimBackend = MujocoBatchBackend(
+            model, index, cfg.num_envs, cfg.physics.substeps, cfg.nthread, cfg.robot.kp, cfg.robot.kd
+        )
+        N, A = cfg.num_envs, cfg.robot.num_joints
+        self._N, self._A, self._S = N, A, cfg.physics.substeps
+        self.dt = cfg.physics.control_dt
+        self._q0 = torch.tensor(cfg.robot.default_pose, dtype=torch.float32)
+        self._jq = torch.as_tensor(index.joint_qpos)
+        self._jv = torch.as_tensor(index.joint_qvel)
+        self._hf = torch.tensor(self.terrain.hfield, dtype=torch.float32)
+        self._box = torch.tensor(self.terrain.box_raster, dtype=torch.float32)
+        self._scan_xy = height_scan_offsets(cfg.height_scan)                            # [G, 2]
+        self._rays = sensor_rays(cfg.sensor)                                             # [P, 3] sensor frame
+        cam_pos = torch.as_tensor(model.site_pos[index.camera_site], dtype=torch.float32)
+        cam_quat = torch.as_tensor(model.site_quat[index.camera_site], dtype=torch.float32)
+        self._sensor_pose = torch.cat((cam_pos, cam_quat))                              # [7] body frame
+        self._tile_origins = torch.tensor(self.terrain.tile_origins, dtype=torch.float32)  # [L, C, 3]
+        self._weights = torch.tensor(cfg.rewards.weights, dtype=torch.float32) * self.dt
+        self._names = cfg.rewards.term_names
+        self._alloc_state()
+        self._make_specs()
+
+    # ------------------------------------------------------------------------------------------------ state / specs
+    def _alloc_state(self) -> None:
+        N, A, P = self._N, self._A, self.cfg.sensor.num_points
+        z = torch.zeros
+        self.actions = z(N, A)
+        self.last_actions = z(N, A)
+        self.last_actions2 = z(N, A)
+        self.last_qd = z(N, A)
+        self.commands = z(N, 3)
+        self.physics_params = sample_physics(N, self.cfg.randomization, generator=self._gen)
+        self.episode_step = torch.zeros(N, dtype=torch.long)
+        self.push = z(N, 3)
+        self.push_age = torch.zeros(N, dtype=torch.long)
+        self.levels = torch.randint(0, self.cfg.max_init_level + 1, (N,), generator=self._gen)
+        self.cols = torch.arange(N) % self.terrain.tile_origins.shape[1]
+        self.start_xy = z(N, 2)
+        self.prev_foot = z(N, 4, 3)
+        self.prev_calf = torch.zeros(N, 4, dtype=torch.bool)
+        self.prev_thigh = torch.zeros(N, 4, dtype=torch.bool)
+        self.points = z(N, P, 3)
+        self.points_mask = torch.zeros(N, P, dtype=torch.bool)
+        self.scan_age = torch.zeros(N, dtype=torch.long)
+        self.scan_time = z(N)
+        self.scan_phase = torch.randint(0, self.cfg.sensor.period_steps, (N,), generator=self._gen)
+        self.scan_count = torch.zeros(N, dtype=torch.long)
+        self.info = {k: z(N) for k in INFO_KEYS}
+        self._first_reset = True
+
+    def _make_specs(self) -> None:
+        N, S, A = self._N, self._S, self._A
+        P, G = self.cfg.sensor.num_points, self.cfg.height_scan.num_points
+        D = layout.PROPRIO_DIM
+        obs = {
+            layout.PROPRIO: Unbounded((N, D)),
+            layout.PROPRIO_SUBSTEPS: Unbounded((N, S, D)),
+            layout.IMU_QUAT: Unbounded((N, 4)),
+            layout.BASE_LIN_VEL: Unbounded((N, 3)),
+            layout.PRIVILEGED: Unbounded((N, PRIVILEGED_DIM)),
+            layout.HEIGHT_SCAN: Unbounded((N, G)),
+            layout.COMMAND_KEY: Unbounded((N, 3)),
+            "info": Composite({k: Unbounded((N,)) for k in INFO_KEYS}, shape=(N,)),
+        }
+        if self.cfg.camera:
+            obs |= {
+                layout.POINTS: Unbounded((N, P, 3)),
+                layout.POINTS_MASK: Categorical(2, (N, P), dtype=torch.bool),
+                layout.SENSOR_POSE: Unbounded((N, 7)),
+                layout.SCAN_AGE: Unbounded((N,), dtype=torch.int64),
+                layout.SCAN_TIME: Unbounded((N,)),
+            }
+        self.observation_spec = Composite(obs, shape=(N,))
+        self.action_spec = Unbounded((N, A))         # never clipped (REFERENCE section 3)
+        self.reward_spec = Unbounded((N, 1))
+        self.full_done_spec = Composite(
+            done=Categorical(2, (N, 1), dtype=torch.bool),
+            terminated=Categorical(2, (N, 1), dtype=torch.bool),
+            truncated=Categorical(2, (N, 1), dtype=torch.bool),
+            shape=(N,),
+        )
+
+    def _set_seed(self, seed: int | None) -> None:
+        self._gen.manual_seed(0 if seed is None else int(seed))
+
+    def set_reward_weights(self, weights: dict[str, float]) -> None:
+        """Overwrite term weights (before x dt), e.g. from the Eq. 15 reward curriculum; unknown names raise."""
+        for name, w in weights.items():
+            if name not in self._names:
+                raise KeyError(f"unknown reward term {name!r}; terms are {self._names}")
+            self._weights[self._names.index(name)] = w * self.dt
+
+    # ------------------------------------------------------------------------------------------------ terrain
+    def terrain_height(self, xy: Tensor) -> Tensor:
+        """Exact terrain height under world points xy [..., 2] -> [...]."""
+        t = self.terrain
+        return height_at_torch(self._hf, self._box, t.origin, t.resolution, xy)
+
+    # ------------------------------------------------------------------------------------------------ reset
+    def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
+        N = self._N
+        if tensordict is not None and "_reset" in tensordict.keys():
+            mask = tensordict["_reset"].reshape(N)
+        else:
+            mask = torch.ones(N, dtype=torch.bool)
+        ids = mask.nonzero().squeeze(-1)
+        if ids.numel():
+            self._reset_robots(ids)
+        qpos, qvel = self.sim.qpos(), self.sim.qvel()
+        return self._observe(qpos[:, None].expand(-1, self._S, -1), qvel[:, None].expand(-1, self._S, -1))
+
+    def _reset_robots(self, ids: Tensor) -> None:
+        n, g, cfg = ids.numel(), self._gen, self.cfg
+        qpos = self.sim.qpos()
+        if cfg.curriculum and not self._first_reset:
+            dist = (qpos[ids, :2] - self.start_xy[ids]).norm(dim=-1)
+            cmd_dist = self.commands[ids, :2].norm(dim=-1) * cfg.episode_length_s
+            self.levels[ids] = update_levels(self.levels[ids], dist, cmd_dist, self.terrain.tile_size,
+                                             self.terrain.tile_origins.shape[0], generator=g)
+        origin = self._tile_origins[self.levels[ids], self.cols[ids]]                      # [n, 3]
+        xy = origin[:, :2] + (torch.rand(n, 2, generator=g) - 0.5)                          # +-0.5 m
+        yaw = (torch.rand(n, generator=g) * 2 - 1) * np.pi
+        new_qpos = torch.zeros(n, qpos.shape[1])
+        new_qpos[:, :2] = xy
+        new_qpos[:, 2] = self.terrain_height(xy) + cfg.robot.spawn_height
+        zero = torch.zeros(n)
+        new_qpos[:, 3:7] = quat_from_euler(zero, zero, yaw)
+        new_qpos[:, self._jq] = self._q0
+        self.physics_params[ids] = sample_physics(n, cfg.randomization, generator=g)
+        self.sim.set_physics(ids, self.physics_params[ids])
+        self.sim.reset(ids, new_qpos, torch.zeros(n, self.model.nv))
+        self.commands[ids] = sample_commands(n, cfg.commands, generator=g)
+        for buf in (self.actions, self.last_actions, self.last_actions2, self.last_qd, self.push):
+            buf[ids] = 0.0
+        self.push_age[ids] = 0
+        if self._first_reset:   # spread time-outs over the episode (legged_gym)
+            self.episode_step[ids] = torch.randint(0, cfg.max_episode_steps, (n,), generator=g)
+        else:
+            self.episode_step[ids] = 0
+        self.start_xy[ids] = xy
+        self.prev_foot[ids] = self.sim.site_pos()[ids][:, self.index.foot_sites]
+        self.prev_calf[ids] = False
+        self.prev_thigh[ids] = False
+        for k in ("calf_collisions", "thigh_collisions", "distance"):
+            self.info[k][ids] = 0.0
+        if cfg.camera:
+            self.scan_phase[ids] = (torch.randint(0, cfg.sensor.period_steps, (n,), generator=g)
+                                    if self._first_reset else (-self.episode_step[ids]) % cfg.sensor.period_steps)
+            self._scan(ids)
+        self._first_reset = False
+
+    # ------------------------------------------------------------------------------------------------ sensing
+    def _scan(self, ids: Tensor) -> None:
+        """Ray-cast the exteroceptive sensor of robots ``ids`` against the terrain only; body-frame points."""
+        if ids.numel() == 0:
+            return
+        site = self.index.camera_site
+        o = self.sim.site_pos()[ids, site]                                           # [n, 3] world
+        Rs = self.sim.site_mat(site)[ids]                                            # [n, 3, 3]
+        if self.cfg.sensor.kind == "livox":
+            from dwqpp.envs.sensors import livox_rays
+            d_s = livox_rays(self.cfg.sensor.num_points, self.cfg.sensor.vfov_deg, self.scan_count[ids])
+        else:
+            d_s = self._rays.expand(ids.numel(), -1, -1)                            # [n, P, 3]
+        d_w = torch.einsum("nij,npj->npi", Rs, d_s)                                  # [n, P, 3]
+        dist = self.sim.cast_rays(ids, o[:, None].expand_as(d_w), d_w)                # [n, P]
+        valid = (dist >= 0) & (dist <= self.cfg.sensor.max_range)
+        p_w = o[:, None] + dist.clamp(min=0)[..., None] * d_w                        # [n, P, 3]
+        qpos = self.sim.qpos()[ids]
+        Rb = quat_to_matrix(qpos[:, 3:7])                                            # [n, 3, 3]
+        p_b = torch.einsum("nji,npj->npi", Rb, p_w - qpos[:, None, :3])             # R^T (p - x)
+        self.points[ids] = torch.where(valid[..., None], p_b, torch.zeros_like(p_b))
+        self.points_mask[ids] = valid
+        self.scan_age[ids] = 0
+        self.scan_time[ids] = self.episode_step[ids].float() * self.dt
+        self.scan_count[ids] += 1
+
+    # ------------------------------------------------------------------------------------------------ step
+    def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
+        cfg = self.cfg
+        a = tensordict["action"]
+        bad_action = ~torch.isfinite(a).all(-1)
+        a = torch.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0)
+        self.last_actions2.copy_(self.last_actions)
+        self.last_actions.copy_(self.actions)
+        self.actions.copy_(a)
+        targets = self._q0 + cfg.robot.action_scale * a
+        qpos_s, qvel_s, blown = self.sim.step(targets)                               # [N, S, nq], [N, S, nv], [N]
+        blown = blown | bad_action
+        self.episode_step += 1
+        qpos, qvel = qpos_s[:, -1], qvel_s[:, -1]
+        v, omega, g, _ = base_state(qpos, qvel)
+        qd = qvel[:, self._jv]
+        tau = self.sim.actuator_force()
+        sd = self.sim.sensordata()
+        calf = sd[:, self.index.sensor_calf] > 0                                     # [N, 4]
+        thigh = sd[:, self.index.sensor_thigh] > 0
+        trunk = (sd[:, self.index.sensor_trunk] > 0).any(-1)
+        feet = self.sim.site_pos()[:, self.index.foot_sites]                         # [N, 4, 3]
+        foot_vel = (feet - self.prev_foot) / self.dt
+        self.prev_foot = feet
+
+        terms = self._reward_terms(v, omega, g, qd, tau, qpos, feet, foot_vel, calf, thigh)
+        reward = (torch.stack(terms, -1) * self._weights).sum(-1)
+        if cfg.rewards.only_positive:
+            reward = reward.clamp(min=0.0)
+        self.last_qd = qd
+
+        # counters for evaluation
+        self.info["calf_collisions"] += (calf & ~self.prev_calf).sum(-1).float()
+        self.info["thigh_collisions"] += (thigh & ~self.prev_thigh).sum(-1).float()
+        self.prev_calf, self.prev_thigh = calf, thigh
+        self.info["distance"] = (qpos[:, :2] - self.start_xy).norm(dim=-1)
+        self.info["terrain_level"] = self.levels.float()
+
+        finite = torch.isfinite(qpos).all(-1) & torch.isfinite(qvel).all(-1) & torch.isfinite(reward)
+        blown = blown | ~finite
+        self.info["nonfinite_resets"] += blown.float()
+        reward = torch.where(blown, torch.zeros_like(reward), reward)
+        terminated = trunk | (g[:, 2] > -np.cos(cfg.max_tilt)) | blown
+        truncated = (self.episode_step >= cfg.max_episode_steps) & ~terminated
+
+        self._resample_and_push(qvel)
+        if cfg.camera:
+            self.scan_age += 1
+            due = ((self.episode_step + self.scan_phase) % cfg.sensor.period_steps == 0) & ~blown
+            self._scan(due.nonzero().squeeze(-1))
+        out = self._observe(qpos_s, qvel_s)
+        out.set("reward", reward[:, None])
+        out.set("terminated", terminated[:, None])
+        out.set("truncated", truncated[:, None])
+        out.set("done", (terminated | truncated)[:, None])
+        return out
+
+    def _reward_terms(self, v: Tensor, omega: Tensor, g: Tensor, qd: Tensor, tau: Tensor, qpos: Tensor,
+                      feet: Tensor, foot_vel: Tensor, calf: Tensor, thigh: Tensor) -> list[Tensor]:
+        cfg = self.cfg
+        qdd = (qd - self.last_qd) / self.dt
+        base_h = qpos[:, 2] - self.terrain_height(qpos[:, :2])
+        foot_h = feet[..., 2] - self.terrain_height(feet[..., :2])
+        a, a1, a2 = self.actions, self.last_actions, self.last_actions2
+        values = {
+            "lin_vel_tracking": lambda: R.reward_lin_vel_tracking(self.commands[:, :2], v[:, :2]),
+            "ang_vel_tracking": lambda: R.reward_ang_vel_tracking(self.commands[:, 2], omega[:, 2]),
+            "lin_vel_z": lambda: R.cost_lin_vel_z(v[:, 2]),
+            "ang_vel_xy": lambda: R.cost_ang_vel_xy(omega[:, :2]),
+            "orientation": lambda: R.cost_orientation(g[:, :2]),
+            "joint_acc": lambda: R.cost_joint_acc(qdd),
+            "joint_power": lambda: R.cost_joint_power(tau, qd),
+            "body_height": lambda: R.cost_body_height(base_h, cfg.robot.nominal_height),
+            "foot_clearance": lambda: R.cost_foot_clearance(foot_h, foot_vel[..., :2], cfg.rewards.foot_clearance_target),
+            "action_rate": lambda: R.cost_action_rate(a, a1),
+            "smoothness": lambda: R.cost_smoothness(a, a1, a2),
+            "power_distribution": lambda: R.cost_power_distribution(tau, qd),
+            "collision": lambda: R.cost_collision((calf.sum(-1) + thigh.sum(-1)).float()),
+            "style_joint_torque": lambda: R.cost_joint_torque(tau),
+            "style_joint_vel": lambda: R.cost_joint_vel(qd),
+            "style_joint_acc": lambda: R.cost_joint_acc(qdd),
+            "style_action_rate": lambda: R.cost_action_rate(a, a1),
+            "style_smoothness": lambda: R.cost_smoothness(a, a1, a2),
+        }
+        zero = torch.zeros(self._N)
+        return [values[n]() if self._weights[i] != 0 else zero for i, n in enumerate(self._names)]
+
+    def _resample_and_push(self, qvel: Tensor) -> None:
+        cfg, g = self.cfg, self._gen
+        every = round(cfg.commands.resample_s / self.dt)
+        ids = (self.episode_step % every == 0).nonzero().squeeze(-1)
+        if ids.numel():
+            self.commands[ids] = sample_commands(ids.numel(), cfg.commands, generator=g)
+        self.push_age += 1
+        self.push[self.push_age > round(1.0 / self.dt)] = 0.0                     # the push stays visible for 1 s
+        rnd = cfg.randomization
+        if rnd.enabled and rnd.push_vel > 0:
+            every_p = round(rnd.push_interval_s / self.dt)
+            ids = (self.episode_step % every_p == 0).nonzero().squeeze(-1)
+            if ids.numel():
+                dv = torch.zeros(ids.numel(), 3)
+                dv[:, :2] = (torch.rand(ids.numel(), 2, generator=g) * 2 - 1) * rnd.push_vel
+                qv = qvel[ids].clone()
+                qv[:, :2] += dv[:, :2]
+                self.sim.set_qvel(ids, qv)
+                self.push[ids] = dv
+                self.push_age[ids] = 0
+
+    # ------------------------------------------------------------------------------------------------ observe
+    def _observe(self, qpos_s: Tensor, qvel_s: Tensor) -> TensorDictBase:
+        N = self._N
+        v_s, omega_s, g_s, _ = base_state(qpos_s, qvel_s)                             # [N, S, 3]
+        q_rel_s = qpos_s[..., self._jq] - self._q0
+        qd_s = qvel_s[..., self._jv]
+        S = qpos_s.shape[1]
+        cmd_s = self.commands[:, None].expand(-1, S, -1)
+        act_s = self.actions[:, None].expand(-1, S, -1)
+        prop_s = proprio_obs(omega_s, g_s, cmd_s, q_rel_s, qd_s, act_s)               # [N, S, 45]
+        qpos, v, omega, g = qpos_s[:, -1], v_s[:, -1], omega_s[:, -1], g_s[:, -1]
+        quat = qpos[:, 3:7]
+        yaw = yaw_of(quat)
+        c, s = yaw.cos()[:, None], yaw.sin()[:, None]
+        off = self._scan_xy                                                            # [G, 2]
+        xy = torch.stack((c * off[:, 0] - s * off[:, 1], s * off[:, 0] + c * off[:, 1]), -1) + qpos[:, None, :2]
+        height_scan = self.terrain_height(xy) - qpos[:, 2:3]                          # [N, G]
+        feet = self.sim.site_pos()[:, self.index.foot_sites]                          # [N, 4, 3]
+        feet_b = rotate(self._conj(quat)[:, None].expand(-1, 4, -1), feet - qpos[:, None, :3])
+        contact = self.sim.sensordata()[:, self.index.sensor_foot] > 0
+        priv = privileged_obs(v, omega, g, self.commands, q_rel_s[:, -1], qd_s[:, -1], self.actions, self.push,
+                              feet_b, contact, self.physics_params)
+        out = {
+            layout.PROPRIO: prop_s[:, -1].clone(),
+            layout.PROPRIO_SUBSTEPS: prop_s.clone(),
+            layout.IMU_QUAT: quat.clone(),
+            layout.BASE_LIN_VEL: v.clone(),
+            layout.PRIVILEGED: priv,
+            layout.HEIGHT_SCAN: height_scan,
+            layout.COMMAND_KEY: self.commands.clone(),
+            "info": TensorDict({k: t.clone() for k, t in self.info.items()}, batch_size=[N]),
+        }
+        if self.cfg.camera:
+            out |= {
+                layout.POINTS: self.points.clone(),
+                layout.POINTS_MASK: self.points_mask.clone(),
+                layout.SENSOR_POSE: self._sensor_pose.expand(N, -1).clone(),
+                layout.SCAN_AGE: self.scan_age.clone(),
+                layout.SCAN_TIME: self.scan_time.clone(),
+            }
+        td = TensorDict(out, batch_size=[N])
+        for key, val in td.items(True, True):
+            if val.is_floating_point() and not torch.isfinite(val).all():   # never reaches a reward or a loss
+                td.set(key, torch.nan_to_num(val, nan=0.0, posinf=0.0, neginf=0.0))
+        return td
+
+    @staticmethod
+    def _conj(q: Tensor) -> Tensor:
+        return q * torch.tensor([1.0, -1.0, -1.0, -1.0])

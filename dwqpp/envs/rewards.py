@@ -1,0 +1,135 @@
+"""Reward terms (DreamWaQ rewards, REFERENCE section 4), each a pure function returning [N] >= 0.
+
+``reward_*`` terms are >= 0 with positive weights, ``cost_*`` terms are >= 0 with negative weights; the weight
+carries the sign. The env multiplies every weight by the policy dt (legged_gym convention, REFERENCE section 3).
+The five style terms of the reward curriculum (DreamWaQ++ Eq. 15, Table: initial weights) are separate terms whose
+weights a scheduler anneals once per iteration through :meth:`QuadrupedEnv.set_reward_weights`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+
+import torch
+from torch import Tensor
+
+
+def reward_lin_vel_tracking(cmd_xy: Tensor, v_xy: Tensor) -> Tensor:
+    """exp(-4 ||v^cmd_xy - v_xy||^2). [N, 2] x2 -> [N]."""
+    return torch.exp(-4.0 * (cmd_xy - v_xy).pow(2).sum(-1))
+
+
+def reward_ang_vel_tracking(cmd_yaw: Tensor, omega_z: Tensor) -> Tensor:
+    """exp(-4 (omega^cmd_z - omega_z)^2). [N] x2 -> [N]."""
+    return torch.exp(-4.0 * (cmd_yaw - omega_z).pow(2))
+
+
+def cost_lin_vel_z(v_z: Tensor) -> Tensor:
+    """v_z^2 [(m/s)^2]. [N] -> [N]."""
+    return v_z.pow(2)
+
+
+def cost_ang_vel_xy(omega_xy: Tensor) -> Tensor:
+    """||omega_xy||^2. [N, 2] -> [N]."""
+    return omega_xy.pow(2).sum(-1)
+
+
+def cost_orientation(gravity_xy: Tensor) -> Tensor:
+    """||g_xy||^2 of the body-frame gravity direction. [N, 2] -> [N]."""
+    return gravity_xy.pow(2).sum(-1)
+
+
+def cost_joint_acc(qdd: Tensor) -> Tensor:
+    """||qdd||^2 [(rad/s^2)^2]. [N, A] -> [N]."""
+    return qdd.pow(2).sum(-1)
+
+
+def cost_joint_power(tau: Tensor, qd: Tensor) -> Tensor:
+    """sum_j |tau_j| |qd_j| [W]. [N, A] x2 -> [N]."""
+    return (tau.abs() * qd.abs()).sum(-1)
+
+
+def cost_body_height(height: Tensor, target: float) -> Tensor:
+    """(h_des - h)^2, h = base height above the terrain under the base [m]. [N] -> [N]."""
+    return (target - height).pow(2)
+
+
+def cost_foot_clearance(foot_height: Tensor, foot_vel_xy: Tensor, target: float) -> Tensor:
+    """sum_f (p^des_z - p_z,f)^2 * ||v_xy,f||, foot heights above the terrain. [N, 4], [N, 4, 2] -> [N]."""
+    return ((target - foot_height).pow(2) * foot_vel_xy.norm(dim=-1)).sum(-1)
+
+
+def cost_action_rate(a: Tensor, a_prev: Tensor) -> Tensor:
+    """||a_t - a_{t-1}||^2. [N, A] x2 -> [N]."""
+    return (a - a_prev).pow(2).sum(-1)
+
+
+def cost_smoothness(a: Tensor, a_prev: Tensor, a_prev2: Tensor) -> Tensor:
+    """||a_t - 2 a_{t-1} + a_{t-2}||^2. [N, A] x3 -> [N]."""
+    return (a - 2 * a_prev + a_prev2).pow(2).sum(-1)
+
+
+def cost_power_distribution(tau: Tensor, qd: Tensor) -> Tensor:
+    """Var_j(tau_j * qd_j) over the 12 joints. [N, A] x2 -> [N]."""
+    return (tau * qd).var(dim=-1, unbiased=False)
+
+
+def cost_joint_torque(tau: Tensor) -> Tensor:
+    """||tau||^2 [(N*m)^2]. [N, A] -> [N]."""
+    return tau.pow(2).sum(-1)
+
+
+def cost_joint_vel(qd: Tensor) -> Tensor:
+    """||qd||^2. [N, A] -> [N]."""
+    return qd.pow(2).sum(-1)
+
+
+def cost_collision(count: Tensor) -> Tensor:
+    """Number of thigh and calf geoms touching the terrain. [N] -> [N]."""
+    return count
+
+
+@dataclass(frozen=True, kw_only=True)
+class RewardCfg:
+    """Weights before the x dt scaling. Zero disables a term (it is then not computed)."""
+
+    lin_vel_tracking: float = 1.0
+    ang_vel_tracking: float = 0.5
+    lin_vel_z: float = -2.0
+    ang_vel_xy: float = -0.05
+    orientation: float = -0.2
+    joint_acc: float = -2.5e-7
+    joint_power: float = -2e-5
+    body_height: float = -1.0
+    foot_clearance: float = -0.01
+    action_rate: float = -0.01
+    smoothness: float = -0.01
+    power_distribution: float = -1e-6
+    collision: float = 0.0                       # not in DreamWaQ's table; available for experiments
+    # reward curriculum (Eq. 15): initial weights w_0 of the annealed style terms (paper Table: initial weight)
+    style_joint_torque: float = -5e-6
+    style_joint_vel: float = -6e-6
+    style_joint_acc: float = -7.5e-8
+    style_action_rate: float = -1.5e-5
+    style_smoothness: float = -1.5e-5
+    foot_clearance_target: float = 0.12          # p^des_z [m]
+    only_positive: bool = False                  # clip the total at 0 (legged_gym option)
+
+    def __post_init__(self) -> None:
+        positive = ("lin_vel_tracking", "ang_vel_tracking")
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if f.name in positive and v < 0:
+                raise ValueError(f"{f.name} is a reward_* term: its weight must be >= 0, got {v}")
+            if f.name not in positive and f.name not in ("foot_clearance_target", "only_positive") and v > 0:
+                raise ValueError(f"{f.name} is a cost_* term: its weight must be <= 0, got {v}")
+        if not (0.0 < self.foot_clearance_target <= 0.5):
+            raise ValueError(f"foot_clearance_target must be in (0, 0.5] m, got {self.foot_clearance_target}")
+
+    @property
+    def term_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(self) if f.name not in ("foot_clearance_target", "only_positive"))
+
+    @property
+    def weights(self) -> tuple[float, ...]:
+        return tuple(getattr(self, n) for n in self.term_names)

@@ -1,0 +1,60 @@
+"""Game-inspired terrain curriculum (legged_gym ``_update_terrain_curriculum``, REFERENCE §7), pure torch.
+
+Each robot holds a terrain level (grid row, difficulty) and a column (tile kind). At its reset a robot that walked
+more than half a tile is promoted, one that walked less than half its commanded distance is demoted, a robot that
+passes the top level is sent to a random level, and levels never go below 0.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+
+def update_levels(
+    levels: Tensor,
+    distance: Tensor,
+    command_distance: Tensor,
+    tile_size: float,
+    num_levels: int,
+    *,
+    generator: torch.Generator,
+) -> Tensor:
+    """l' = l + [dist > tile/2] - [dist < 0.5·‖cmd_xy‖·T_ep and not promoted]; l' >= num_levels -> U{0..num_levels-1}.
+
+    Args:
+        levels: [N] int64 current levels of the robots being reset.
+        distance: [N] planar distance walked from the spawn point this episode [m].
+        command_distance: [N] ‖cmd_xy‖ · episode_length_s, the distance the command asked for [m].
+        tile_size: tile side [m]; promotion needs more than half of it (reaching the tile edge from its centre).
+        num_levels: number of levels; valid levels are 0 .. num_levels - 1.
+        generator: draws the random level of robots that pass the top level.
+
+    Returns:
+        [N] int64 new levels, in [0, num_levels).
+    """
+    promote = distance > 0.5 * tile_size  # [N] bool
+    demote = (distance < 0.5 * command_distance) & ~promote
+    new = levels + promote.long() - demote.long()  # [N]
+    rand = torch.randint(0, num_levels, new.shape, generator=generator, device=generator.device).to(new.device)
+    return torch.where(new >= num_levels, rand, new.clamp(min=0))
+
+
+def initial_levels(num_envs: int, max_init_level: int, num_levels: int, *, generator: torch.Generator) -> Tensor:
+    """l_0 ~ U{0..min(max_init_level, num_levels - 1)} (legged_gym ``max_init_terrain_level``). Returns [N] int64."""
+    if max_init_level < 0:
+        raise ValueError(f"max_init_level must be >= 0, got {max_init_level}")
+    top = min(max_init_level, num_levels - 1)
+    return torch.randint(0, top + 1, (num_envs,), generator=generator, device=generator.device)
+
+
+def assign_columns(num_envs: int, num_cols: int, device: torch.device | str = "cpu") -> Tensor:
+    """Column of each robot, spread evenly: col_n = floor(n · num_cols / N) (legged_gym). Returns [N] int64."""
+    if num_envs < 1 or num_cols < 1:
+        raise ValueError(f"num_envs and num_cols must be >= 1, got {num_envs}, {num_cols}")
+    return torch.div(torch.arange(num_envs, device=device) * num_cols, num_envs, rounding_mode="floor")
+
+
+def spawn_origins(tile_origins: Tensor, levels: Tensor, cols: Tensor) -> Tensor:
+    """Spawn points of robots: tile_origins [L, C_tiles, 3] gathered at (levels [N], cols [N]) -> [N, 3]."""
+    return tile_origins[levels, cols]

@@ -1,0 +1,167 @@
+"""Encoder + actor compositions: the training-time policy (wrapped by the recipe) and the deployed one (export).
+
+Training (DreamWaQ++ Sec. Estimation Loss, AdaBoot Eq. 7): the actor reads v = v_hat.detach() where ``boot_mask``
+and the ground truth elsewhere, so the PPO loss never trains the velocity head (Eq. 6 does). z^p, z^e, z^pe keep
+their graph: the PPO loss trains the encoders jointly with the auxiliary losses (Sec. Overview).
+Deployment: deterministic latents, v = v_hat, tensors in, action mean out; traceable and ONNX-exportable.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import torch
+from torch import Tensor, nn
+
+from dwqpp.modules.actor_critic import Actor
+from dwqpp.modules.context import DreamWaQEncoder, DreamWaQppEncoder
+
+
+def bootstrap_velocity(v_hat: Tensor, v_true: Tensor, boot_mask: Tensor) -> Tensor:
+    """v = v_hat.detach() where boot_mask else v_true (AdaBoot, DreamWaQ++ Eq. 7). [N, 3], [N, 3], [N, 1] -> [N, 3]."""
+    return torch.where(boot_mask, v_hat.detach(), v_true)
+
+
+class PolicyOutput(NamedTuple):
+    """:class:`PolicyModule` outputs; every field is a tensor (TensorDictModule out_keys map onto them in order)."""
+
+    loc: Tensor  # [N, 12] action mean
+    scale: Tensor  # [N, 12] action std
+    v_hat: Tensor  # [N, 3] (with graph, for Eq. 6)
+    z_p: Tensor  # [N, 32]
+    z_e: Tensor  # [N, 32]
+    z_pe: Tensor  # [N, 64]
+    mu_p: Tensor  # [N, 32]
+    sigma_p: Tensor  # [N, 32]
+    mu_pe: Tensor  # [N, 64]
+    sigma_pe: Tensor  # [N, 64]
+    o_next_hat: Tensor  # [N, 45]
+    h_hat: Tensor  # [N, 187]
+    eps_p: Tensor  # [N, 32] noise used: store it in the rollout, pass it back in the update
+    eps_pe: Tensor  # [N, eps_pe_dim]
+
+
+class PolicyModule(nn.Module):
+    """DreamWaQ++ policy: encoder + actor, with AdaBoot velocity selection (DreamWaQ++ Eq. 1, 5, 7).
+
+    Args:
+        encoder: :class:`DreamWaQppEncoder`.
+        actor: :class:`Actor` with ``latent_dim == encoder.cfg.z_pe``.
+    """
+
+    def __init__(self, encoder: DreamWaQppEncoder, actor: Actor) -> None:
+        super().__init__()
+        if actor.latent_dim != encoder.cfg.z_pe:
+            raise ValueError(f"actor latent_dim {actor.latent_dim} != encoder z_pe {encoder.cfg.z_pe}")
+        self.encoder, self.actor = encoder, actor
+
+    def forward(
+        self,
+        proprio: Tensor,
+        proprio_history: Tensor,
+        memory_points: Tensor,
+        memory_mask: Tensor,
+        v_true: Tensor,
+        boot_mask: Tensor,
+        eps_p: Tensor | None = None,
+        eps_pe: Tensor | None = None,
+        memory_age: Tensor | None = None,
+        deterministic: bool = False,
+        generator: torch.Generator | None = None,
+    ) -> PolicyOutput:
+        """Act.
+
+        Args:
+            proprio: o^p_t [N, 45].
+            proprio_history: [N, H, 45].
+            memory_points: [N, K*P, 3].
+            memory_mask: [N, K*P] bool.
+            v_true: ground-truth body velocity [N, 3] (same scaling as v_hat).
+            boot_mask: [N, 1] bool, True: the actor reads v_hat (detached).
+            eps_p: noise for z^p [N, 32] (``None``: drawn and returned).
+            eps_pe: noise for z^pe [N, eps_pe_dim] (``None``: drawn and returned).
+            memory_age: [N, K*P] per-point age, if the encoder uses it.
+            deterministic: latents = means.
+            generator: RNG for drawn noise.
+
+        Returns:
+            :class:`PolicyOutput`.
+        """
+        c = self.encoder(
+            proprio_history, memory_points, memory_mask, memory_age, eps_p, eps_pe, deterministic, generator
+        )
+        v = bootstrap_velocity(c.v_hat, v_true, boot_mask)  # [N, 3]
+        loc = self.actor(proprio, v, c.z_pe)  # [N, 12]
+        return PolicyOutput(loc, self.actor.scale(loc), c.v_hat, c.z_p, c.z_e, c.z_pe, c.mu_p, c.sigma_p, c.mu_pe,
+                            c.sigma_pe, c.o_next_hat, c.h_hat, c.eps_p, c.eps_pe)  # fmt: skip
+
+
+class BlindPolicyOutput(NamedTuple):
+    """:class:`BlindPolicyModule` outputs (DreamWaQ)."""
+
+    loc: Tensor  # [N, 12]
+    scale: Tensor  # [N, 12]
+    v_hat: Tensor  # [N, 3]
+    z_p: Tensor  # [N, 32]
+    mu_p: Tensor  # [N, 32]
+    sigma_p: Tensor  # [N, 32]
+    o_next_hat: Tensor  # [N, 45]
+    eps_p: Tensor  # [N, 32]
+
+
+class BlindPolicyModule(nn.Module):
+    """Blind DreamWaQ policy: CENet + actor reading (o^p_t, v, z^p) (DreamWaQ; DreamWaQ++ Eq. 7)."""
+
+    def __init__(self, encoder: DreamWaQEncoder, actor: Actor) -> None:
+        super().__init__()
+        if actor.latent_dim != encoder.cfg.z_p:
+            raise ValueError(f"actor latent_dim {actor.latent_dim} != encoder z_p {encoder.cfg.z_p}")
+        self.encoder, self.actor = encoder, actor
+
+    def forward(
+        self,
+        proprio: Tensor,
+        proprio_history: Tensor,
+        v_true: Tensor,
+        boot_mask: Tensor,
+        eps_p: Tensor | None = None,
+        deterministic: bool = False,
+        generator: torch.Generator | None = None,
+    ) -> BlindPolicyOutput:
+        """Same as :meth:`PolicyModule.forward` without the exteroceptive inputs and outputs."""
+        c = self.encoder(proprio_history, eps_p, deterministic, generator)
+        loc = self.actor(proprio, bootstrap_velocity(c.v_hat, v_true, boot_mask), c.z_p)  # [N, 12]
+        return BlindPolicyOutput(loc, self.actor.scale(loc), c.v_hat, c.z_p, c.mu_p, c.sigma_p, c.o_next_hat, c.eps_p)
+
+
+class DeployedPolicy(nn.Module):
+    """Deployment path: deterministic z^pe, v = v_hat -> action mean [N, 12]; for torch.jit.trace / ONNX export."""
+
+    def __init__(self, encoder: DreamWaQppEncoder, actor: Actor) -> None:
+        super().__init__()
+        self.encoder, self.actor = encoder, actor
+
+    def forward(
+        self,
+        proprio: Tensor,
+        proprio_history: Tensor,
+        memory_points: Tensor,
+        memory_mask: Tensor,
+        memory_age: Tensor | None = None,
+    ) -> Tensor:
+        """proprio [N, 45], proprio_history [N, H, 45], memory_points [N, K*P, 3], memory_mask [N, K*P] -> [N, 12]."""
+        c = self.encoder(proprio_history, memory_points, memory_mask, memory_age, deterministic=True)
+        return self.actor(proprio, c.v_hat, c.z_pe)
+
+
+class DeployedBlindPolicy(nn.Module):
+    """Blind DreamWaQ deployment path: deterministic z^p, v = v_hat -> action mean [N, 12]."""
+
+    def __init__(self, encoder: DreamWaQEncoder, actor: Actor) -> None:
+        super().__init__()
+        self.encoder, self.actor = encoder, actor
+
+    def forward(self, proprio: Tensor, proprio_history: Tensor) -> Tensor:
+        """proprio [N, 45], proprio_history [N, H, 45] -> [N, 12]."""
+        c = self.encoder(proprio_history, deterministic=True)
+        return self.actor(proprio, c.v_hat, c.z_p)

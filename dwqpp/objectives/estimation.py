@@ -1,0 +1,59 @@
+"""Body-velocity estimation loss (DreamWaQ++ Eq. 6, Sec. Estimation Loss)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tensordict import TensorDict, TensorDictBase
+from tensordict.utils import NestedKey
+from torch import Tensor
+from torchrl.objectives import LossModule
+
+
+def estimation_loss(v_hat: Tensor, v: Tensor) -> Tensor:
+    """L_est = MSE(ṽ_t, v_t) (DreamWaQ++ Eq. 6), mean over the 3 components. Returns [N].
+
+    Args:
+        v_hat: estimated body-frame linear velocity ṽ_t, [N, 3] [m/s].
+        v: ground-truth body-frame linear velocity v_t, [N, 3] [m/s].
+
+    Returns:
+        Per-sample squared error averaged over the components, [N]; its batch mean is the paper's MSE.
+    """
+    return (v_hat - v).pow(2).mean(-1)  # [N]
+
+
+@dataclass(frozen=True, kw_only=True)
+class EstimationLossCfg:
+    """Estimation loss L_est (DreamWaQ++ Eq. 6)."""
+
+    weight: float = 1.0  # multiplier of L_est in the total loss
+
+    def __post_init__(self) -> None:
+        if not self.weight >= 0.0:
+            raise ValueError(f"weight must be >= 0, got {self.weight}")
+
+
+class EstimationLoss(LossModule):
+    """TorchRL wrapper of :func:`estimation_loss`; writes ``loss_estimation`` and ``estimation_rmse`` [m/s].
+
+    It owns no network: the input must already hold ṽ_t with its graph (e.g. the policy's TensorDictModule output).
+    Keys (``set_keys``): ``v_hat`` ("v_hat", [N, 3]) and ``v`` ("base_lin_vel", [N, 3], ground truth).
+    """
+
+    @dataclass
+    class _AcceptedKeys:
+        v_hat: NestedKey = "v_hat"
+        v: NestedKey = "base_lin_vel"
+
+    default_keys = _AcceptedKeys
+
+    def __init__(self, cfg: EstimationLossCfg | None = None) -> None:
+        super().__init__()
+        self.cfg = cfg if cfg is not None else EstimationLossCfg()
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Returns the weighted batch mean of :func:`estimation_loss` and its RMSE."""
+        v = tensordict.get(self.tensor_keys.v).detach()  # target: never differentiated
+        mse = estimation_loss(tensordict.get(self.tensor_keys.v_hat), v).mean()
+        return TensorDict({"loss_estimation": self.cfg.weight * mse, "estimation_rmse": mse.detach().sqrt()})

@@ -1,0 +1,69 @@
+"""Plumbing shared by the stateful observation transforms: reset rows, injected sampling, the on/off switch."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import torch
+from tensordict import TensorDictBase
+from torch import Tensor
+from torchrl.envs.transforms import Transform
+
+
+def reset_rows(td: TensorDictBase, n: int, device: torch.device) -> Tensor:
+    """Rows being reset, [N] bool: the ``"_reset"`` entry ([N, 1] at the boundary), all rows when it is absent."""
+    reset = td.get("_reset", None)
+    if reset is None:
+        return torch.ones(n, dtype=torch.bool, device=device)
+    return reset.reshape(n, -1).any(-1).to(device)
+
+
+def rand(shape: Sequence[int], *, generator: torch.Generator, like: Tensor) -> Tensor:
+    """u ~ U[0, 1) of ``shape``, drawn on the generator's device then moved to ``like``'s device and dtype."""
+    u = torch.rand(tuple(shape), generator=generator, device=generator.device)
+    return u.to(device=like.device, dtype=like.dtype)
+
+
+def uniform(low: Tensor | float, high: Tensor | float, shape: Sequence[int], *, generator: torch.Generator,
+            like: Tensor) -> Tensor:
+    """x ~ U[low, high) of ``shape`` (low and high broadcast against it)."""
+    return low + (high - low) * rand(shape, generator=generator, like=like)
+
+
+class ObsTransform(Transform):
+    """Base of the dwqpp observation transforms: state in buffers, ``enabled`` switch, no replay-buffer path.
+
+    A transform is *active* when ``enabled`` is set and the module is in training mode, or in evaluation mode with
+    ``in_eval`` set (``TransformedEnv.eval()`` puts every transform in evaluation mode). Inactive randomisers pass
+    their inputs through unchanged. ``enabled`` may be flipped at run time; the Cfg stays frozen.
+    """
+
+    def __init__(self, in_keys: Sequence[str], out_keys: Sequence[str], *, enabled: bool = True,
+                 in_eval: bool = True, generator: torch.Generator | None = None) -> None:
+        super().__init__(in_keys=list(in_keys), out_keys=list(out_keys))
+        self.enabled = enabled
+        self.in_eval = in_eval
+        self.generator = generator
+
+    @property
+    def active(self) -> bool:
+        """Whether the mechanism is applied now (see the class docstring)."""
+        return self.enabled and (self.training or self.in_eval)
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Not supported: the transform is stateful per robot and per step, a replay-buffer sample has no such state."""
+        raise NotImplementedError(
+            f"{type(self).__name__} keeps per-robot state across env steps; use it inside a TransformedEnv, "
+            "not on replay-buffer samples (store its outputs in the buffer instead)"
+        )
+
+    def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
+        raise NotImplementedError(f"{type(self).__name__} is driven by _step and _reset only")
+
+    def _state_ready(self, buf: Tensor, n: int, rows: Tensor) -> bool:
+        """True when buffer ``buf`` holds ``n`` rows; False when it must be (re)allocated, which needs a full reset."""
+        if buf.shape[0] == n:
+            return True
+        if not bool(rows.all()):
+            raise RuntimeError(f"{type(self).__name__}: the first reset must cover all {n} rows (state not allocated)")
+        return False

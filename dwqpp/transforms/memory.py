@@ -1,0 +1,214 @@
+"""Hierarchical exteroceptive memory o^{e,K}_t (DreamWaQ++ Eq. 2-3, Sec. Hierarchical Exteroceptive Memory).
+
+The memory keeps the last K scans expressed in the *anchor* frame, the body frame at the time of the newest scan,
+and the pose of the current body frame in it: position p (Euler integration of the body velocity, Eq. 3) and the
+orientation R_a^T R_t from the IMU. When a new scan arrives (``scan_age == 0``) the stored scans are re-expressed in
+the current frame, the new scan becomes slot 0 and the integration restarts from the identity, so a position error
+only accumulates over the age of the scan it affects.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import torch
+from tensordict import TensorDictBase
+from torch import Tensor
+from torchrl.data import Binary, Composite, Unbounded
+
+from dwqpp.envs import layout
+from dwqpp.transforms.base import ObsTransform, reset_rows
+from dwqpp.transforms.se3 import inverse_transform_points, quat_to_matrix
+
+
+@dataclass(frozen=True, kw_only=True)
+class MemoryCfg:
+    """Exteroceptive memory (DreamWaQ++ Eq. 2-3)."""
+
+    num_scans: int = 5                              # K, scans kept (10 Hz sensor, 50 Hz control)
+    dt: float = 0.02                                # control period [s], Euler step of Eq. 3
+    velocity_key: str = layout.BASE_LIN_VEL         # body-frame velocity v_t [m/s]: ground truth, "v_hat", any mix
+    quat_key: str = layout.IMU_QUAT                 # IMU orientation, world frame (w, x, y, z)
+    points_key: str = layout.POINTS
+    mask_key: str = layout.POINTS_MASK
+    age_key: str = layout.SCAN_AGE
+    out_points_key: str = "memory_points"
+    out_mask_key: str = "memory_mask"
+    out_age_key: str = "memory_age"
+
+    def __post_init__(self) -> None:
+        if not 1 <= self.num_scans <= 64:
+            raise ValueError(f"num_scans (K) must be in [1, 64], got {self.num_scans}")
+        if not 0.0 < self.dt <= 1.0:
+            raise ValueError(f"dt must be in (0, 1] s, got {self.dt}")
+
+
+class MemoryState(NamedTuple):
+    """State of the memory; stored scans are in the anchor frame (body frame at the newest scan)."""
+
+    scans: Tensor       # [N, K, P, 3] points, 0 where masked [m]
+    mask: Tensor        # [N, K, P] bool, False for missed rays and empty slots
+    age: Tensor         # [N, K] control steps since each scan was measured, 0 for empty slots
+    q_anchor: Tensor    # [N, 4] IMU orientation at the newest scan (w, x, y, z)
+    q_now: Tensor       # [N, 4] IMU orientation now
+    p: Tensor           # [N, 3] current body origin in the anchor frame [m]
+
+
+def memory_init(n: int, k: int, p: int, *, like: Tensor) -> MemoryState:
+    """Empty memory of n robots, k slots of p points (all masked, identity pose), dtype/device of ``like``."""
+    kw = {"dtype": like.dtype, "device": like.device}
+    q = torch.zeros(n, 4, **kw)
+    q[:, 0] = 1.0
+    return MemoryState(
+        scans=torch.zeros(n, k, p, 3, **kw),
+        mask=torch.zeros(n, k, p, dtype=torch.bool, device=like.device),
+        age=torch.zeros(n, k, **kw),
+        q_anchor=q,
+        q_now=q.clone(),
+        p=torch.zeros(n, 3, **kw),
+    )
+
+
+def memory_reset(state: MemoryState, rows: Tensor, points: Tensor, mask: Tensor, scan_age: Tensor,
+                 q: Tensor) -> MemoryState:
+    """Start the memory of the ``rows`` [N] bool from the current scan (slot 0), others empty, pose identity.
+
+    The scan is taken as measured in the current body frame (the env scans at reset, ``scan_age`` 0).
+    """
+    idx = rows.nonzero().squeeze(-1)                                          # [M]
+    m, (_, k, P, _) = idx.numel(), state.scans.shape
+    scans = points.new_zeros(m, k, P, 3)
+    scans[:, 0] = points[idx] * mask[idx, :, None]
+    new_mask = mask.new_zeros(m, k, P)
+    new_mask[:, 0] = mask[idx]
+    age = state.age.new_zeros(m, k)
+    age[:, 0] = scan_age[idx].to(age.dtype)
+    identity = torch.zeros_like(state.p[idx])
+    return MemoryState(
+        scans=state.scans.index_copy(0, idx, scans),
+        mask=state.mask.index_copy(0, idx, new_mask),
+        age=state.age.index_copy(0, idx, age),
+        q_anchor=state.q_anchor.index_copy(0, idx, q[idx]),
+        q_now=state.q_now.index_copy(0, idx, q[idx]),
+        p=state.p.index_copy(0, idx, identity),
+    )
+
+
+def memory_step(state: MemoryState, points: Tensor, mask: Tensor, new_scan: Tensor, q: Tensor, v: Tensor,
+                dt: float) -> MemoryState:
+    """One control step of Eq. 3: p <- p + (R_a^T R_t) v_t dt, then push the scans of the ``new_scan`` rows.
+
+    Args:
+        state: memory before the step.
+        points: [N, P, 3] latest scan, body frame at its measurement time (read only where ``new_scan``).
+        mask: [N, P] bool validity of ``points``.
+        new_scan: [N] bool, True where ``points`` was measured at this step (``scan_age == 0``).
+        q: [N, 4] IMU orientation now, world frame (w, x, y, z).
+        v: [N, 3] body-frame linear velocity over the step [m/s].
+        dt: control period [s].
+
+    Returns:
+        The memory after the step; rows with a new scan are re-anchored on the current body frame.
+    """
+    r_rel = quat_to_matrix(state.q_anchor).mT @ quat_to_matrix(q)             # [N, 3, 3] body now -> anchor
+    p = state.p + (r_rel @ v[..., None]).squeeze(-1) * dt                     # [N, 3] Euler step
+    age = state.age + 1
+    idx = new_scan.nonzero().squeeze(-1)                                      # [M] rows re-anchored now
+    if idx.numel() == 0:
+        return state._replace(age=age, q_now=q.clone(), p=p)
+    _, k, P, _ = state.scans.shape
+    old = state.scans[idx, : k - 1].reshape(idx.numel(), (k - 1) * P, 3)      # [M, (K-1)*P, 3] anchor frame
+    old = inverse_transform_points(old, r_rel[idx], p[idx]).reshape(idx.numel(), k - 1, P, 3)  # Eq. 3, frame now
+    fresh = points[idx] * mask[idx, :, None]                                  # [M, P, 3]
+    scans = state.scans.index_copy(0, idx, torch.cat((fresh[:, None], old), dim=1))
+    new_mask = state.mask.index_copy(0, idx, torch.cat((mask[idx, None], state.mask[idx, : k - 1]), dim=1))
+    age = age.index_copy(0, idx, torch.cat((torch.zeros_like(age[idx, :1]), age[idx, : k - 1]), dim=1))
+    return MemoryState(
+        scans=scans,
+        mask=new_mask,
+        age=age,
+        q_anchor=state.q_anchor.index_copy(0, idx, q[idx]),
+        q_now=q.clone(),
+        p=p.index_copy(0, idx, torch.zeros_like(p[idx])),
+    )
+
+
+def memory_readout(state: MemoryState) -> tuple[Tensor, Tensor, Tensor]:
+    """o^{e,K}_t = o^e_t ⊕ ô^e_{t-1} ⊕ ... (Eq. 2): every stored scan in the current body frame, newest first.
+
+    Returns:
+        points [N, K*P, 3] (0 where masked), mask [N, K*P] bool, age [N, K*P] control steps (0 where masked).
+    """
+    n, k, P, _ = state.scans.shape
+    r_rel = quat_to_matrix(state.q_anchor).mT @ quat_to_matrix(state.q_now)  # [N, 3, 3]
+    pts = inverse_transform_points(state.scans.reshape(n, k * P, 3), r_rel, state.p)  # [N, K*P, 3]
+    mask = state.mask.reshape(n, k * P)                                       # [N, K*P]
+    age = state.age[:, :, None].expand(n, k, P).reshape(n, k * P)             # [N, K*P]
+    return pts * mask[..., None], mask, age * mask
+
+
+class ExteroceptiveMemory(ObsTransform):
+    """TorchRL wrapper of :func:`memory_step` / :func:`memory_readout`; owns the :class:`MemoryState` buffers.
+
+    The velocity is read from the step output (``("next", velocity_key)``, e.g. ground truth) or, when absent
+    there, from the input tensordict (a policy output such as ``"v_hat"`` estimated at t): forward Euler then.
+    Not a randomiser: always on, in training and evaluation.
+    """
+
+    def __init__(self, cfg: MemoryCfg = MemoryCfg()) -> None:
+        super().__init__(
+            in_keys=[cfg.points_key, cfg.mask_key, cfg.age_key, cfg.quat_key],
+            out_keys=[cfg.out_points_key, cfg.out_mask_key, cfg.out_age_key],
+        )
+        self.cfg = cfg
+        for name in MemoryState._fields:
+            self.register_buffer(name, torch.zeros(0))
+
+    @property
+    def state(self) -> MemoryState:
+        """The current memory as a :class:`MemoryState` (views of the buffers)."""
+        return MemoryState(*(getattr(self, f) for f in MemoryState._fields))
+
+    def _store(self, state: MemoryState) -> None:
+        for name, value in zip(MemoryState._fields, state, strict=True):
+            setattr(self, name, value)
+
+    def _write(self, td: TensorDictBase) -> TensorDictBase:
+        pts, mask, age = memory_readout(self.state)
+        c = self.cfg
+        td.set(c.out_points_key, pts).set(c.out_mask_key, mask.clone()).set(c.out_age_key, age)
+        return td
+
+    def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
+        c = self.cfg
+        points = tensordict_reset.get(c.points_key)                        # [N, P, 3]
+        n, P = points.shape[:2]
+        rows = reset_rows(tensordict, n, points.device)
+        if not self._state_ready(self.scans, n, rows):
+            self._store(memory_init(n, c.num_scans, P, like=points))
+        self._store(memory_reset(self.state, rows, points, tensordict_reset.get(c.mask_key),
+                                 tensordict_reset.get(c.age_key), tensordict_reset.get(c.quat_key)))
+        return self._write(tensordict_reset)
+
+    def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
+        c = self.cfg
+        v = next_tensordict.get(c.velocity_key, None)
+        if v is None:
+            v = tensordict.get(c.velocity_key, None)
+        if v is None:
+            raise KeyError(f"ExteroceptiveMemory: velocity_key {c.velocity_key!r} is neither in the step output "
+                           "nor in the input tensordict")
+        self._store(memory_step(self.state, next_tensordict.get(c.points_key), next_tensordict.get(c.mask_key),
+                                next_tensordict.get(c.age_key) == 0, next_tensordict.get(c.quat_key), v, c.dt))
+        return self._write(next_tensordict)
+
+    def transform_observation_spec(self, observation_spec: Composite) -> Composite:
+        c = self.cfg
+        pts = observation_spec[c.points_key]
+        n, P = pts.shape[:-2], pts.shape[-2]
+        shape = (*n, c.num_scans * P)
+        observation_spec[c.out_points_key] = Unbounded((*shape, 3), dtype=pts.dtype, device=pts.device)
+        observation_spec[c.out_mask_key] = Binary(n=shape[-1], shape=shape, dtype=torch.bool, device=pts.device)
+        observation_spec[c.out_age_key] = Unbounded(shape, dtype=pts.dtype, device=pts.device)
+        return observation_spec
