@@ -22,10 +22,11 @@ from dwqpp.envs.backend import MujocoBatchBackend, SimBackend
 from dwqpp.envs.commands import CommandCfg, sample_commands
 from dwqpp.envs.observations import PRIVILEGED_DIM, base_state, privileged_obs, proprio_obs
 from dwqpp.envs.randomization import RandomizationCfg, sample_physics
+from dwqpp.envs.raycast import raycast_height_function
 from dwqpp.envs.robot import RobotSpec, go1_spec
 from dwqpp.envs.rotations import quat_from_euler, quat_to_matrix, rotate, yaw_of
 from dwqpp.envs.scene import PhysicsCfg, build_scene
-from dwqpp.envs.sensors import HeightScanCfg, SensorCfg, height_scan_offsets, sensor_rays
+from dwqpp.envs.sensors import HeightScanCfg, SensorCfg, height_scan_offsets, livox_rays, sensor_rays
 from dwqpp.envs.terrain import TerrainCfg, TerrainData, generate_terrain, height_at_torch
 from dwqpp.envs.terrain_curriculum import update_levels
 
@@ -246,12 +247,15 @@ class QuadrupedEnv(EnvBase):
         o = self.sim.site_pos()[ids, site]                                           # [n, 3] world
         Rs = self.sim.site_mat(site)[ids]                                            # [n, 3, 3]
         if self.cfg.sensor.kind == "livox":
-            from dwqpp.envs.sensors import livox_rays
             d_s = livox_rays(self.cfg.sensor.num_points, self.cfg.sensor.vfov_deg, self.scan_count[ids])
         else:
             d_s = self._rays.expand(ids.numel(), -1, -1)                            # [n, P, 3]
         d_w = torch.einsum("nij,npj->npi", Rs, d_s)                                  # [n, P, 3]
-        dist = self.sim.cast_rays(ids, o[:, None].expand_as(d_w), d_w)                # [n, P]
+        if self.cfg.sensor.raycast == "mujoco":
+            dist = self.sim.cast_rays(ids, o[:, None].expand_as(d_w), d_w)            # [n, P]
+        else:
+            dist = raycast_height_function(o, d_w, self.terrain_height, self.cfg.sensor.max_range,
+                                           self.cfg.sensor.march_step)
         valid = (dist >= 0) & (dist <= self.cfg.sensor.max_range)
         p_w = o[:, None] + dist.clamp(min=0)[..., None] * d_w                        # [n, P, 3]
         qpos = self.sim.qpos()[ids]

@@ -9,6 +9,7 @@ import torch
 from torch import Tensor
 
 SENSOR_KINDS = ("depth_camera", "spinning_lidar", "livox")
+RAYCASTERS = ("heightmap", "mujoco")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -26,6 +27,9 @@ class SensorCfg:
     vfov_deg: float = 58.0             # vertical field of view [deg]; LiDARs: total vertical span
     max_range: float = 3.0             # rays longer than this are misses [m]
     period_steps: int = 5              # control steps between scans (50 Hz / 10 Hz)
+    raycast: str = "heightmap"         # "heightmap": march the exact terrain height (raycast.py); "mujoco": Batch.ray
+    march_step: float = 0.05           # heightmap marching step [m]
+
 
     def __post_init__(self) -> None:
         if self.kind not in SENSOR_KINDS:
@@ -36,6 +40,10 @@ class SensorCfg:
             raise ValueError(f"hfov_deg and vfov_deg must be in (0, 180), got {self.hfov_deg}, {self.vfov_deg}")
         if not (0.1 <= self.max_range <= 100.0):
             raise ValueError(f"max_range must be in [0.1, 100] m, got {self.max_range}")
+        if self.raycast not in RAYCASTERS:
+            raise ValueError(f"raycast must be one of {RAYCASTERS}, got {self.raycast!r}")
+        if not (0.005 <= self.march_step <= 0.2):
+            raise ValueError(f"march_step must be in [0.005, 0.2] m, got {self.march_step}")
         if self.period_steps < 1:
             raise ValueError(f"period_steps must be >= 1, got {self.period_steps}")
 

@@ -279,20 +279,29 @@ def terrain_tensors(data: TerrainData, device: torch.device | str = "cpu") -> tu
 
 
 def height_at_torch(hfield: Tensor, box: Tensor, origin: tuple[float, float], res: float, xy: Tensor) -> Tensor:
-    """Torch twin of :func:`height_at`: hfield [R, C], box [R-1, C-1], xy [..., 2] -> [...] (no loops)."""
+    """Torch twin of :func:`height_at`: hfield [R, C], box [R-1, C-1], xy [..., 2] -> [...] (no loops).
+
+    On a triangle z = h00 + a*(h_mid - h00) + b*(h11 - h_mid) with a = max(u, v), b = min(u, v), h_mid = h10 if
+    u >= v else h01. Neighbour vertices are gathered through shifted views of the flat heightfield, so one int32
+    index serves all four; float32 index arithmetic is exact below 2^24 vertices (the default grid has 4.6M).
+    """
     rows, cols = hfield.shape
-    fx = ((xy[..., 0] - origin[0]) / res).clamp(0.0, rows - 1)  # [...]
-    fy = ((xy[..., 1] - origin[1]) / res).clamp(0.0, cols - 1)
+    fx = ((xy[..., 0] - origin[0]) / res).clamp_(0.0, rows - 1).reshape(-1)  # [P] lattice coordinates
+    fy = ((xy[..., 1] - origin[1]) / res).clamp_(0.0, cols - 1).reshape(-1)
     i = fx.floor().clamp_(max=rows - 2)
     j = fy.floor().clamp_(max=cols - 2)
-    u, v = fx - i, fy - j
-    i, j = i.long(), j.long()
-    flat = hfield.reshape(-1)
-    k = i * cols + j  # [...] flat vertex index of (i, j)
-    h00, h10, h01, h11 = flat[k], flat[k + cols], flat[k + 1], flat[k + cols + 1]
+    u, v = fx.sub_(i), fy.sub_(j)  # [P] in [0, 1]
     lower = u >= v  # triangle (i,j)-(i+1,j)-(i+1,j+1); else (i,j)-(i,j+1)-(i+1,j+1)
-    z = h00 + torch.where(lower, u * (h10 - h00) + v * (h11 - h10), v * (h01 - h00) + u * (h11 - h01))
-    return torch.maximum(z, box.reshape(-1)[i * (cols - 1) + j])
+    a, b = torch.maximum(u, v), torch.minimum(u, v)
+    kf = i * cols + j  # [P] flat index of vertex (i, j), as float
+    k = kf.int()
+    k_box = kf.sub_(i).int()  # cell (i, j) of the [R-1, C-1] raster: i*(C-1) + j
+    flat = hfield.reshape(-1)
+    h00 = flat.index_select(0, k)
+    h_mid = torch.where(lower, flat[cols:].index_select(0, k), flat[1:].index_select(0, k))  # h10 or h01
+    h11 = flat[cols + 1 :].index_select(0, k)
+    z = torch.addcmul(h00, a, h_mid - h00).addcmul_(b, h11 - h_mid)  # [P]
+    return torch.maximum(z, box.reshape(-1).index_select(0, k_box)).reshape(xy.shape[:-1])
 
 
 def mujoco_hfield(

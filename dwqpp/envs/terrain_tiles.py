@@ -84,8 +84,10 @@ class TileParams:
 
 @dataclass(frozen=True, eq=False)
 class TileGeom:
-    """Builder output: ``heights`` [n+1, n+1] vertex heights, ``cells`` [M, 4] int (a_lo, a_hi, b_lo, b_hi) half-open
-    cell ranges of the boxes (a along x, b along y), ``tops`` [M] box top heights [m]."""
+    """Builder output: vertex heights and boxes as half-open cell ranges (a along x, b along y).
+
+    ``heights`` [n+1, n+1] [m]; ``cells`` [M, 4] int (a_lo, a_hi, b_lo, b_hi); ``tops`` [M] box top heights [m].
+    """
 
     heights: np.ndarray
     cells: np.ndarray

@@ -83,5 +83,5 @@ class AdaBoot(nn.Module):
         return self.p_boot.clone()
 
     def sample(self, n: int, *, generator: torch.Generator) -> Tensor:
-        """Draws the boot mask [n] (bool) with the current p_boot."""
+        """Draws the boot mask [n] (bool) with the current p_boot; the ``boot_mask`` key holds it as [N, 1]."""
         return sample_boot_mask(self.p_boot, n, generator=generator)

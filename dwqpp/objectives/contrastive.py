@@ -34,10 +34,11 @@ def contrastive_loss(
     z − a = E[max(0, m − z + r)] = (2 − z)²/4 at a = 0), which carries no information about the input. It is kept as
     the default because it is what the paper prints; treat it as a bias on z^pe rather than a separation.
 
-    ``hinge="distance"`` is the usual contrastive hinge (Hadsell et al. 2006): (1−λ)·max(0, m − d)² with
-    d = ‖z^pe − z^rand‖₂ / √Z the RMS distance, so the margin m is on the per-dim scale of U[-1, 1] (a plain ‖·‖₂ in
-    64 dims is ≈ 4.6 for z = 0 and the hinge with m = 1 would never be active). It pushes z^pe away from the sampled
-    negatives in any direction.
+    ``hinge="distance"`` is the usual contrastive hinge (Hadsell et al. 2006) on the Euclidean distance,
+    (1−λ)·max(0, m·√Z − ‖z^pe − z^rand‖₂)², i.e. Z·max(0, m − d)² with d = ‖z^pe − z^rand‖₂ / √Z the RMS distance: the
+    margin m is on the per-dim scale of U[-1, 1] (a plain margin of 1 would never be active in 64 dims, where
+    ‖z^rand‖₂ ≈ 4.6), and the factor Z keeps the term on the scale of the positive ‖·‖². It pushes z^pe away from
+    the sampled negatives in any direction.
 
     Args:
         z_pe: multi-modal latent z^pe_t, [N, Z].
@@ -51,8 +52,8 @@ def contrastive_loss(
     if hinge == "elementwise":
         neg = torch.relu(margin - (z_pe - z_rand)).pow(2).sum(-1)  # [N]
     elif hinge == "distance":
-        d = (z_pe - z_rand).pow(2).mean(-1).clamp_min(1e-12).sqrt()  # [N] RMS distance; clamp: finite grad at 0
-        neg = torch.relu(margin - d).pow(2)  # [N]
+        d = (z_pe - z_rand).pow(2).sum(-1).clamp_min(1e-12).sqrt()  # [N] ‖z − r‖₂; clamp: finite grad at 0
+        neg = torch.relu(margin * math.sqrt(z_pe.shape[-1]) - d).pow(2)  # [N]
     else:
         raise ValueError(f"hinge must be 'elementwise' or 'distance', got {hinge!r}")
     return lam * pos + (1.0 - lam) * neg

@@ -75,11 +75,18 @@ def dreamwaq_loss_cfg() -> DreamWaQppLossCfg:
 
 def sum_losses(td_out: TensorDictBase) -> Tensor:
     """Σ of the ``loss_*`` entries of a loss output (the scalar to back-propagate)."""
-    return sum(v for k, v in td_out.items() if isinstance(k, str) and k.startswith("loss_"))
+    terms = [v for k, v in td_out.items() if isinstance(k, str) and k.startswith("loss_")]
+    if not terms:
+        raise ValueError(f"no loss_* entry in {list(td_out.keys())}")
+    return torch.stack(terms).sum()
 
 
 class DreamWaQppLoss(LossModule):
-    """ClipPPOLoss (asymmetric actor-critic) + L_est + L^p_VAE + L^e_VAE + L_contrastive − J_versatility.
+    """L = L_PPO + L_est + L^p_VAE + L^e_VAE + L_contrastive − J (DreamWaQ++ Eq. 1, 6, 8, 9, 12, 14), weighted.
+
+    L_PPO is TorchRL's ``ClipPPOLoss`` with an asymmetric actor-critic (actor on observations and latents, critic on
+    ``privileged`` + ``height_scan``); the other terms are the auxiliary losses of this package, each on its own
+    weight and switch (:class:`DreamWaQppLossCfg`).
 
     Output: ClipPPOLoss's entries (``loss_objective``, ``loss_critic``, ``loss_entropy``, ``entropy``,
     ``clip_fraction``, ``kl_approx``, ...), ``loss_estimation``, ``loss_vae_p``, ``loss_vae_e``,
@@ -96,12 +103,15 @@ class DreamWaQppLoss(LossModule):
             ``sigma_p``, ``o_next_hat``, ``z_pe``, ``mu_pe``, ``sigma_pe``, ``h_hat``) and read the stored noise.
         critic: ``ValueOperator`` over ``privileged`` + ``height_scan``.
         cfg: weights and switches.
-        latent_module: the module of ``actor`` whose outputs are reused (hooked during the PPO call).
-        height_encoder: g_θh of the contrastive loss (the critic's height encoder); required if contrastive is on.
+        latent_module: the TensorDictModule of ``actor`` whose ``out_keys`` are reused (hooked during the PPO call).
+        height_encoder: g_θh of the contrastive loss (``dwqpp.modules.fusion.HeightEncoder``); required if contrastive
+            is on. With ``detach_anchor`` (default) it is a fixed target; see :class:`ContrastiveLossCfg`.
         proprio_decoder: decoder of õ_{t+1}, for the ``decoder_wz_norm_p`` diagnostic (optional).
         height_decoder: decoder of h̃_t, for ``decoder_wz_norm_e`` (optional).
         generator: source of z^rand (contrastive); required if contrastive is on.
     """
+
+    latent_module: TensorDictModuleBase
 
     def __init__(
         self,
@@ -109,7 +119,7 @@ class DreamWaQppLoss(LossModule):
         critic: TensorDictModuleBase,
         cfg: DreamWaQppLossCfg | None = None,
         *,
-        latent_module: nn.Module | None = None,
+        latent_module: TensorDictModuleBase | None = None,
         height_encoder: nn.Module | None = None,
         proprio_decoder: nn.Module | None = None,
         height_decoder: nn.Module | None = None,

@@ -107,6 +107,7 @@ class BetaVAELoss(LossModule):
         sigma: NestedKey = "sigma_p"
 
     default_keys = _AcceptedKeys
+    decoder: nn.Module | None
 
     def __init__(
         self, cfg: BetaVAELossCfg | None = None, *, suffix: str = "p", decoder: nn.Module | None = None

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import torch
 from tensordict import TensorDictBase
-from torch import Tensor
+from torch import Tensor, nn
 from torchrl.envs.transforms import Transform
 
 
@@ -30,12 +30,25 @@ def uniform(low: Tensor | float, high: Tensor | float, shape: Sequence[int], *, 
     return low + (high - low) * rand(shape, generator=generator, like=like)
 
 
+def set_evaluation(module: nn.Module, flag: bool = True) -> int:
+    """Switch every dwqpp observation transform under ``module`` (a TransformedEnv, a Compose, ...) to evaluation.
+
+    The switch is ours, not ``nn.Module.eval()``: TorchRL calls ``eval()`` on every transform it attaches to a
+    TransformedEnv, so the module flag cannot tell training rollouts from evaluation ones. Returns how many
+    transforms were switched.
+    """
+    found = [m for m in module.modules() if isinstance(m, ObsTransform)]
+    for m in found:
+        m.evaluating = flag
+    return len(found)
+
+
 class ObsTransform(Transform):
     """Base of the dwqpp observation transforms: state in buffers, ``enabled`` switch, no replay-buffer path.
 
-    A transform is *active* when ``enabled`` is set and the module is in training mode, or in evaluation mode with
-    ``in_eval`` set (``TransformedEnv.eval()`` puts every transform in evaluation mode). Inactive randomisers pass
-    their inputs through unchanged. ``enabled`` may be flipped at run time; the Cfg stays frozen.
+    A transform is *active* when ``enabled`` is set and either it is not evaluating or its ``in_eval`` is set
+    (see :func:`set_evaluation`). Inactive randomisers pass their inputs through unchanged. ``enabled`` and
+    ``evaluating`` may be flipped at run time; the Cfg stays frozen.
     """
 
     def __init__(self, in_keys: Sequence[str], out_keys: Sequence[str], *, enabled: bool = True,
@@ -43,12 +56,13 @@ class ObsTransform(Transform):
         super().__init__(in_keys=list(in_keys), out_keys=list(out_keys))
         self.enabled = enabled
         self.in_eval = in_eval
+        self.evaluating = False
         self.generator = generator
 
     @property
     def active(self) -> bool:
         """Whether the mechanism is applied now (see the class docstring)."""
-        return self.enabled and (self.training or self.in_eval)
+        return self.enabled and (self.in_eval or not self.evaluating)
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         """Not supported: the transform is stateful per robot and per step, a replay-buffer sample has no such state."""

@@ -2,7 +2,7 @@
 
 One parameter, the rate p: every element of the listed observations is zeroed with probability p and, as in
 standard (inverted) dropout, the kept ones are scaled by 1 / (1 - p) so the expectation is unchanged. Applied only
-while collecting in training mode; evaluation mode (``TransformedEnv.eval()``) passes the observations through.
+while collecting training rollouts: :func:`dwqpp.transforms.base.set_evaluation` turns it off.
 """
 
 from __future__ import annotations

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import replace
 
@@ -149,7 +150,7 @@ def test_pyramid_stairs_rise_and_run(kind: str, d: float, run: float) -> None:
         z = height_at(data, np.stack([xs, np.full_like(xs, cy)], -1))
         np.testing.assert_allclose(z, sign * rise * np.arange(steps + 1), atol=1e-5)
     assert data.tile_origins[0, 0, 2] == pytest.approx(sign * steps * rise, abs=1e-5)
-    near_edge = edge - direction * np.array([0.01, run - 0.01])  # both ends of a tread: flat, no ramp
+    near_edge = edge + direction * np.array([0.01, run - 0.01])  # both ends of the outer tread: flat, no ramp
     z = height_at(data, np.stack([near_edge, np.full(2, cy)], -1))
     assert z[0] == pytest.approx(z[1], abs=1e-6)
 
@@ -162,7 +163,8 @@ def test_linear_stairs_and_ramp_rise_along_x() -> None:
     z = height_at(data, np.stack([xs, np.full(4, cy)], -1))
     np.testing.assert_allclose(z, 0.2 * np.arange(1, 5), atol=1e-5)
     assert cz == pytest.approx(0.0) and height_at(data, np.array([cx + 0.99, cy])) == pytest.approx(0.0)
-    ramp = single_tile_terrain(TileParams(kind="ramp", ramp_angle_deg=35.0, ramp_length=2.0), rng=np.random.default_rng())
+    ramp_tile = TileParams(kind="ramp", ramp_angle_deg=35.0, ramp_length=2.0)
+    ramp = single_tile_terrain(ramp_tile, rng=np.random.default_rng())
     xs = cx + 1.0 + np.array([0.3, 1.7])
     z = height_at(ramp, np.stack([xs, np.full(2, cy)], -1))
     assert (z[1] - z[0]) / 1.4 == pytest.approx(math.tan(math.radians(35.0)), rel=1e-5)
@@ -190,7 +192,7 @@ def test_difficulty_monotone(kind: str) -> None:
         return float(max(np.abs(data.hfield).max(), np.abs(data.boxes[:, 2] + data.boxes[:, 5]).max(initial=0.0)))
 
     peaks = [peak(d) for d in np.linspace(0.0, 1.0, 5)]
-    assert all(a <= b + 1e-6 for a, b in zip(peaks, peaks[1:], strict=False)) and peaks[-1] > peaks[0]
+    assert all(a <= b + 1e-6 for a, b in itertools.pairwise(peaks)) and peaks[-1] > peaks[0]
 
 
 def test_discrete_obstacles_in_range_and_clear_of_platform() -> None:
@@ -204,8 +206,8 @@ def test_discrete_obstacles_in_range_and_clear_of_platform() -> None:
 def test_height_at_matches_mujoco_ray_casts() -> None:
     data = _mixed_grid()
     rng = np.random.default_rng(0)
-    lo, hi = np.array(data.origin) - 0.2, np.array(data.origin) + (np.array(data.hfield.shape) - 1) * 0.05 - 0.01
-    xy = rng.uniform(np.maximum(lo, data.origin), hi, size=(3000, 2))
+    hi = np.array(data.origin) + (np.array(data.hfield.shape) - 1) * data.resolution
+    xy = rng.uniform(data.origin, hi, size=(3000, 2))
     err = np.abs(_mujoco_heights(data, xy) - height_at(data, xy))
     assert err.max() < 1e-4, err.max()  # MuJoCo's own triangulation, so exact up to float32 normalisation
 
@@ -232,7 +234,9 @@ def test_torch_lookup_equals_numpy(seed: int, shape: tuple[int, ...]) -> None:
     hf, box = terrain_tensors(data)
     z = height_at_torch(hf, box, data.origin, data.resolution, xy)
     assert z.shape == shape and torch.isfinite(z).all()
-    np.testing.assert_allclose(z.numpy(), height_at(data, xy.double().numpy()), atol=2e-4)
+    k = (xy.double().numpy() - np.array(data.origin)) / data.resolution
+    clear = (np.abs(k - np.round(k)) > 1e-3).all(-1)  # float32 vs float64 may pick another cell on a lattice line
+    np.testing.assert_allclose(z.numpy()[clear], height_at(data, xy.double().numpy())[clear], atol=2e-4)
 
 
 def test_meshes_cover_the_terrain() -> None:

@@ -1,5 +1,6 @@
 from __future__ import annotations
 
+import itertools
 import math
 
 import pytest
@@ -47,7 +48,7 @@ def test_adaboot_rises_as_cv_falls() -> None:
     base = torch.randn(64, generator=torch.Generator().manual_seed(0))
     spreads = (4.0, 2.0, 1.0, 0.5, 0.1, 0.0)  # CV = spread * std(base) / 10 falls
     p = [adaboot_probability(10.0 + s * base).item() for s in spreads]
-    assert all(a < b for a, b in zip(p, p[1:], strict=False)) and p[-1] == 1.0
+    assert all(a < b for a, b in itertools.pairwise(p)) and p[-1] == 1.0
 
 
 def test_sample_boot_mask_rate_extremes_and_reproducibility() -> None:

@@ -1,0 +1,166 @@
+"""Contract and behaviour tests of the batched quadruped env (issue: simulation core)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+from tensordict import TensorDict
+from torchrl.envs.utils import check_env_specs
+
+from dwqpp.envs import layout
+from dwqpp.envs.quadruped import QuadrupedCfg, QuadrupedEnv
+from dwqpp.envs.randomization import RandomizationCfg, physics_extremes
+from dwqpp.envs.terrain import TerrainCfg, single_tile_terrain
+from dwqpp.envs.terrain_tiles import TileParams
+
+SMALL = TerrainCfg(num_levels=2, num_cols=8, tile_size=4.0, border_size=1.0, platform_size=1.0)
+
+
+def small_env(n: int = 8, seed: int = 0, **kw: object) -> QuadrupedEnv:
+    return QuadrupedEnv(QuadrupedCfg(num_envs=n, terrain=SMALL, nthread=1, **kw), seed=seed)
+
+
+@pytest.mark.parametrize("camera", [True, False])
+def test_check_env_specs(camera: bool) -> None:
+    check_env_specs(small_env(camera=camera))
+
+
+def test_partial_reset_touches_only_masked_rows() -> None:
+    env = small_env(6)
+    td = env.reset()
+    for _ in range(10):
+        td = env.rand_step(td)
+        td = td["next"]
+    steps_before = env.episode_step.clone()
+    qpos_before = env.sim.qpos().clone()
+    mask = torch.tensor([True, False, True, False, False, False])[:, None]
+    out = env.reset(TensorDict({"_reset": mask}, batch_size=[6]))
+    assert out.batch_size == torch.Size([6])
+    assert (env.episode_step[mask[:, 0]] == 0).all()
+    assert torch.equal(env.episode_step[~mask[:, 0]], steps_before[~mask[:, 0]])
+    assert torch.equal(env.sim.qpos()[~mask[:, 0]], qpos_before[~mask[:, 0]])
+    check_env_specs(env)      # and the specs still hold after a partial reset
+
+
+def test_zero_action_stands_at_every_randomization_extreme() -> None:
+    """Default pose under PD: all 2^8 corners of the randomization box stand for 5 s on flat ground."""
+    rnd = RandomizationCfg(push_vel=0.0)
+    flat = TerrainCfg(tile_types=("flat",), proportions=(1.0,), num_levels=1, num_cols=2, tile_size=4.0,
+                      border_size=1.0, platform_size=1.0)
+    corners = physics_extremes(rnd)                                                    # [256, 8]
+    n = corners.shape[0]
+    env = QuadrupedEnv(QuadrupedCfg(num_envs=n, terrain=flat, randomization=rnd, camera=False, curriculum=False,
+                                    episode_length_s=60.0), seed=1)
+    env.reset()
+    ids = torch.arange(n)
+    env.physics_params[:] = corners
+    env.sim.set_physics(ids, corners)
+    zero = TensorDict({"action": torch.zeros(n, 12)}, batch_size=[n])
+    fell = torch.zeros(n, dtype=torch.bool)
+    min_h = torch.full((n,), 1.0)
+    for _ in range(250):                                                                # 5 s at 50 Hz
+        out = env._step(zero)
+        fell |= out["terminated"][:, 0]
+        min_h = torch.minimum(min_h, env.sim.qpos()[:, 2])
+    assert not fell.any(), f"{int(fell.sum())} robots fell"
+    assert min_h.min() > 0.15, f"lowest base height {min_h.min():.3f} m"
+    assert env.info["nonfinite_resets"].sum() == 0
+
+
+def test_height_scan_reproduces_staircase_within_1cm() -> None:
+    """On a staircase tile the 187-point height scan matches MuJoCo's own vertical ray casts to 1 cm."""
+    tile = TileParams(kind="linear_stairs", step_rise=0.17, step_run=0.3, num_steps=8)
+    terrain = single_tile_terrain(tile, rng=np.random.default_rng(0))
+    env = QuadrupedEnv(QuadrupedCfg(num_envs=4, camera=False, curriculum=False, nthread=1), terrain=terrain, seed=0)
+    td = env.reset()
+    # put the robots on the flight at several places: the scan then straddles stair edges
+    qpos = env.sim.qpos().clone()
+    cx, cy, _ = (float(v) for v in terrain.tile_origins[0, 0])
+    qpos[:, 0] = torch.tensor([cx + 1.0, cx + 1.43, cx + 2.07, cx + 2.6])
+    qpos[:, 1] = cy
+    qpos[:, 2] = env.terrain_height(qpos[:, :2]) + 0.35
+    env.sim.reset(torch.arange(4), qpos, torch.zeros(4, env.model.nv))
+    td = env._reset(TensorDict({"_reset": torch.zeros(4, 1, dtype=torch.bool)}, batch_size=[4]))
+    scan = td[layout.HEIGHT_SCAN] + env.sim.qpos()[:, 2:3]                             # world heights [4, 187]
+    data = mujoco.MjData(env.model)
+    mujoco.mj_forward(env.model, data)
+    geomgroup = np.zeros(6, dtype=np.uint8)
+    geomgroup[0] = 1
+    yaw = torch.tensor([float(mujoco_yaw(q)) for q in env.sim.qpos()[:, 3:7]])
+    gid = np.zeros(1, dtype=np.int32)
+    err = []
+    for i in range(4):
+        c, s = np.cos(yaw[i]), np.sin(yaw[i])
+        for k, (ox, oy) in enumerate(env._scan_xy.numpy()):
+            x = float(qpos[i, 0] + c * ox - s * oy)
+            y = float(qpos[i, 1] + s * ox + c * oy)
+            d = mujoco.mj_ray(env.model, data, np.array([x, y, 5.0]), np.array([0, 0, -1.0]), geomgroup, 1, -1, gid)
+            err.append(abs((5.0 - d) - float(scan[i, k])))
+    err = np.array(err)
+    assert err.max() < 0.01, f"max height-scan error {err.max():.4f} m"
+
+
+def mujoco_yaw(q: torch.Tensor) -> float:
+    w, x, y, z = q.tolist()
+    return float(np.arctan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z)))
+
+
+def test_same_seed_same_observations_for_1000_steps() -> None:
+    def rollout(seed: int, steps: int = 1000) -> list[torch.Tensor]:
+        env = small_env(4, seed=seed)
+        torch_gen = torch.Generator().manual_seed(seed)
+        td = env.reset()
+        obs = []
+        for _ in range(steps):
+            td["action"] = 0.5 * torch.randn(4, 12, generator=torch_gen)
+            td = env.step(td)
+            obs.append(torch.cat([td["next", layout.PROPRIO], td["next", layout.POINTS].flatten(1)], -1))
+            td = td["next"]
+            done = td["done"]
+            if done.any():
+                td = env.reset(td.set("_reset", done))
+        return obs
+
+    a, b = rollout(3), rollout(3)
+    assert all(torch.equal(x, y) for x, y in zip(a, b, strict=True))
+    c = rollout(4, steps=len(a) // 10)
+    assert not torch.equal(a[len(c) - 1], c[-1])      # another seed, another trajectory
+
+
+def test_nonfinite_robot_is_reset_alone_and_counted() -> None:
+    env = small_env(4, camera=False)
+    td = env.reset()
+    td = env.rand_step(td)["next"]
+    qvel = env.sim.qvel().clone()
+    qvel[2, 6] = float("nan")
+    env.sim.set_qvel(torch.tensor([2]), qvel[2:3])
+    out = env._step(TensorDict({"action": torch.zeros(4, 12)}, batch_size=[4]))
+    assert out["terminated"][:, 0].tolist() == [False, False, True, False]
+    assert env.info["nonfinite_resets"].tolist() == [0.0, 0.0, 1.0, 0.0]
+    assert out["reward"][2, 0] == 0.0
+    for key, val in out.items(True, True):
+        if val.is_floating_point():
+            assert torch.isfinite(val).all(), key
+    # a non-finite action is treated the same way
+    act = torch.zeros(4, 12)
+    act[1, 0] = float("inf")
+    out = env._step(TensorDict({"action": act}, batch_size=[4]))
+    assert out["terminated"][1, 0] and env.info["nonfinite_resets"][1] == 1.0
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [("num_envs", 0), ("episode_length_s", 0.0), ("max_tilt", 5.0), ("max_init_level", 99)],
+)
+def test_invalid_config_names_the_field(field: str, value: object) -> None:
+    with pytest.raises(ValueError, match=field):
+        dataclasses.replace(QuadrupedCfg(), **{field: value})
+
+
+def test_invalid_nested_config_names_the_field() -> None:
+    with pytest.raises(ValueError, match="friction"):
+        RandomizationCfg(friction=(1.0, 0.5))
