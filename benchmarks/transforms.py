@@ -31,23 +31,22 @@ from dwqpp.transforms.proprio_noise import ProprioNoise
 from dwqpp.transforms.roll_drop import RollDrop
 from dwqpp.transforms.sensor_bias import SensorBias
 
-EnvFactory = Callable[[int, torch.Generator], EnvBase]
+EnvFactory = Callable[[int, int], EnvBase]  # (num_envs, seed) -> env
 
 
-def go1_factory(num_envs: int, generator: torch.Generator) -> EnvBase:
-    """The lead's Go1 env; the names tried here (``make_quadruped``, ``QuadrupedCfg.num_envs``) may need updating."""
+def go1_factory(num_envs: int, seed: int) -> EnvBase:
+    """The Go1 env, ``QuadrupedEnv(replace(QuadrupedCfg(), num_envs=N), seed=seed)``."""
     from dwqpp.envs import quadruped
 
-    cfg = dataclasses.replace(quadruped.QuadrupedCfg(), num_envs=num_envs)
-    return quadruped.make_quadruped(cfg, generator=generator)
+    return quadruped.QuadrupedEnv(dataclasses.replace(quadruped.QuadrupedCfg(), num_envs=num_envs), seed=seed)
 
 
-def toy_factory(num_envs: int, generator: torch.Generator) -> EnvBase:
+def toy_factory(num_envs: int, seed: int) -> EnvBase:
     """tests/toy_env.py with a 16 x 12 = 192-ray scan (the size of a depth scan in REFERENCE section 6)."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from tests.toy_env import ToyScanEnv
 
-    return ToyScanEnv(num_envs=num_envs, rays=(16, 12), max_steps=1000, generator=generator)
+    return ToyScanEnv(num_envs=num_envs, rays=(16, 12), max_steps=1000, generator=torch.Generator().manual_seed(seed))
 
 
 def training_chain(seed: int) -> Compose:
@@ -76,27 +75,36 @@ def _block(env: TransformedEnv, td: object, steps: int, action: torch.Tensor) ->
 
 
 def run_benchmark(factory: EnvFactory, num_envs: int, steps: int, blocks: int = 5, seed: int = 0) -> dict:
-    """Median ms per step of the bare env and of env + chain, and the chain's share by transform."""
-    base = factory(num_envs, torch.Generator().manual_seed(seed))
+    """Median ms per control step: bare env, env + chain, and the time spent inside each transform.
+
+    The transforms' own time (``_step`` and auto-reset ``_reset`` calls, per step) is measured directly, so it is
+    robust to a loaded machine; the difference of the two env timings adds TorchRL's handling of the extra keys
+    but carries the noise of the env step.
+    """
+    base = factory(num_envs, seed)
     bare, chained = TransformedEnv(base), TransformedEnv(base, training_chain(seed))
-    per_t: dict[str, list[float]] = defaultdict(list)
+    buckets: dict[str, list[float]] = defaultdict(list)
     for t in chained.transform:
-        t._step = _timed(t._step, per_t[type(t).__name__])
+        name = type(t).__name__
+        t._step, t._reset = _timed(t._step, buckets[name]), _timed(t._reset, buckets[name])
     action = torch.zeros(chained.action_spec.shape)
     td_bare, td_chain = bare.reset(), chained.reset()
     _block(bare, td_bare, 3, action)                                     # warm-up
     _block(chained, td_chain, 3, action)
-    for v in per_t.values():
-        v.clear()
-    t_bare, t_chain = [], []
+    t_bare, t_chain, per_t = [], [], defaultdict(list)
     for _ in range(blocks):
         dt, td_bare = _block(bare, td_bare, steps, action)
         t_bare.append(dt)
+        for v in buckets.values():
+            v.clear()
         dt, td_chain = _block(chained, td_chain, steps, action)
         t_chain.append(dt)
-    env_ms, total_ms = 1e3 * statistics.median(t_bare), 1e3 * statistics.median(t_chain)
-    return {"env_ms": env_ms, "env_chain_ms": total_ms, "chain_ms": total_ms - env_ms,
-            "per_transform_ms": {k: 1e3 * statistics.median(v) for k, v in per_t.items()}}
+        for name, v in buckets.items():
+            per_t[name].append(sum(v) / steps)
+    ms = lambda x: 1e3 * statistics.median(x)  # noqa: E731
+    per = {k: ms(v) for k, v in per_t.items()}
+    return {"env_ms": ms(t_bare), "env_chain_ms": ms(t_chain), "chain_ms": sum(per.values()),
+            "per_transform_ms": per}
 
 
 def main() -> None:
@@ -111,7 +119,7 @@ def main() -> None:
     factory, name = toy_factory, "toy (tests/toy_env.py, 192 rays)"
     if args.env in ("auto", "go1"):
         try:
-            go1_factory(2, torch.Generator())
+            go1_factory(2, 0).reset()
             factory, name = go1_factory, "Go1 (dwqpp.envs.quadruped)"
         except Exception as err:  # the env is optional while it is being written
             if args.env == "go1":
@@ -120,11 +128,13 @@ def main() -> None:
     print(f"env: {name}\nN = {args.num_envs}, torch threads = {torch.get_num_threads()}, "
           f"{args.blocks} x {args.steps} steps per variant")
     r = run_benchmark(factory, args.num_envs, args.steps, args.blocks)
-    print(f"env step            {r['env_ms']:8.2f} ms")
-    print(f"env step + chain    {r['env_chain_ms']:8.2f} ms")
-    print(f"chain               {r['chain_ms']:8.2f} ms   ratio chain / env = {r['chain_ms'] / r['env_ms']:.2f}")
+    print(f"env step                   {r['env_ms']:8.2f} ms / step")
+    print(f"chain (inside transforms)  {r['chain_ms']:8.2f} ms / step   ratio chain / env = "
+          f"{r['chain_ms'] / r['env_ms']:.3f}")
     for k, v in r["per_transform_ms"].items():
-        print(f"  {k:20s} {v:6.2f} ms")
+        print(f"    {k:22s} {v:6.2f} ms")
+    print(f"env step + chain           {r['env_chain_ms']:8.2f} ms / step   (difference "
+          f"{r['env_chain_ms'] - r['env_ms']:+.2f} ms, includes TorchRL key handling and the env's noise)")
 
 
 if __name__ == "__main__":

@@ -52,6 +52,8 @@ class SimBackend(Protocol):
 
     def cast_rays(self, ids: Tensor, origins: Tensor, dirs: Tensor) -> Tensor: ...
 
+    def set_boxes(self, ids: Tensor, centres: Tensor, halfs: Tensor) -> None: ...
+
 
 class MujocoBatchBackend:
     """``mujoco.batch.Batch`` backend: one persistent MjData per robot, native threads, per-robot model fields.
@@ -90,6 +92,11 @@ class MujocoBatchBackend:
         self._gain = b.expand("actuator_gainprm")
         self._bias = b.expand("actuator_biasprm")
         self._friction = b.expand("geom_friction")
+        if len(index.box_slots):
+            self._geom_pos = b.expand("geom_pos")
+            self._geom_size = b.expand("geom_size")
+            self._geom_aabb = b.expand("geom_aabb")
+            self._geom_rbound = b.expand("geom_rbound")
         self._mass0 = model.body_mass[index.trunk_body]
         self._ipos0 = model.body_ipos[index.trunk_body].copy()
         self._stage = mujoco.mjtStage.mjSTAGE_VEL
@@ -139,6 +146,17 @@ class MujocoBatchBackend:
         self._bias[i[:, None], act[None], 2] = -kd[:, None]
         self._friction[i[:, None], self.index.robot_geoms[None], 0] = p[:, 7:8]
         self.batch.set_const(i)
+
+    def set_boxes(self, ids: Tensor, centres: Tensor, halfs: Tensor) -> None:
+        """Fill the terrain box slots of robots ``ids`` with boxes (centres, half sizes [n, K, 3])."""
+        i = ids.numpy()[:, None]
+        g = self.index.box_slots[None]
+        h = halfs.to(torch.float64).numpy()
+        self._geom_pos[i, g] = centres.to(torch.float64).numpy()
+        self._geom_size[i, g] = h
+        self._geom_aabb[i, g, :3] = 0.0
+        self._geom_aabb[i, g, 3:] = h
+        self._geom_rbound[i, g] = np.linalg.norm(h, axis=-1)
 
     # ---- readouts ------------------------------------------------------------------------------------------------
     def qpos(self) -> Tensor:

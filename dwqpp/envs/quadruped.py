@@ -19,6 +19,7 @@ from torchrl.envs import EnvBase
 from dwqpp.envs import layout
 from dwqpp.envs import rewards as R
 from dwqpp.envs.backend import MujocoBatchBackend, SimBackend
+from dwqpp.envs.box_slots import BoxSlotCfg, select_boxes
 from dwqpp.envs.commands import CommandCfg, sample_commands
 from dwqpp.envs.observations import PRIVILEGED_DIM, base_state, privileged_obs, proprio_obs
 from dwqpp.envs.randomization import RandomizationCfg, sample_physics
@@ -50,6 +51,7 @@ class QuadrupedCfg:
     curriculum: bool = True               # game-style terrain curriculum
     max_init_level: int = 0               # robots start on levels [0, max_init_level]
     nthread: int = 0                      # native physics threads (0 = all cores)
+    box_slots: BoxSlotCfg | None = BoxSlotCfg()   # per-robot terrain boxes (None: every box in every simulation)
 
     def __post_init__(self) -> None:
         if not (1 <= self.num_envs <= 65536):
@@ -68,7 +70,7 @@ class QuadrupedCfg:
         return round(self.episode_length_s / self.physics.control_dt)
 
 
-INFO_KEYS = ("calf_collisions", "thigh_collisions", "distance", "terrain_level", "nonfinite_resets")
+INFO_KEYS = ("calf_collisions", "thigh_collisions", "distance", "terrain_level", "nonfinite_resets", "box_overflow")
 
 
 class QuadrupedEnv(EnvBase):
@@ -85,7 +87,8 @@ class QuadrupedEnv(EnvBase):
         self.cfg = cfg
         self._gen = torch.Generator().manual_seed(seed)
         self.terrain = terrain if terrain is not None else generate_terrain(cfg.terrain, rng=np.random.default_rng(seed))
-        model, index = build_scene(cfg.robot, self.terrain, cfg.physics)
+        slots = cfg.box_slots.slots if cfg.box_slots is not None else None
+        model, index = build_scene(cfg.robot, self.terrain, cfg.physics, box_slots=slots)
         self.model, self.index = model, index
         self.sim: SimBackend = MujocoBatchBackend(
             model, index, cfg.num_envs, cfg.physics.substeps, cfg.nthread, cfg.robot.kp, cfg.robot.kd
@@ -106,6 +109,8 @@ class QuadrupedEnv(EnvBase):
         self._tile_origins = torch.tensor(self.terrain.tile_origins, dtype=torch.float32)  # [L, C, 3]
         self._weights = torch.tensor(cfg.rewards.weights, dtype=torch.float32) * self.dt
         self._names = cfg.rewards.term_names
+        self._boxes = torch.tensor(self.terrain.boxes, dtype=torch.float32)                 # [M, 6]
+        self._slot_xy = torch.full((cfg.num_envs, 2), float("inf"))                       # centre of each selection
         self._alloc_state()
         self._make_specs()
 
@@ -218,6 +223,7 @@ class QuadrupedEnv(EnvBase):
         self.physics_params[ids] = sample_physics(n, cfg.randomization, generator=g)
         self.sim.set_physics(ids, self.physics_params[ids])
         self.sim.reset(ids, new_qpos, torch.zeros(n, self.model.nv))
+        self._refresh_boxes(ids, xy)
         self.commands[ids] = sample_commands(n, cfg.commands, generator=g)
         for buf in (self.actions, self.last_actions, self.last_actions2, self.last_qd, self.push):
             buf[ids] = 0.0
@@ -237,6 +243,17 @@ class QuadrupedEnv(EnvBase):
                                     if self._first_reset else (-self.episode_step[ids]) % cfg.sensor.period_steps)
             self._scan(ids)
         self._first_reset = False
+
+    def _refresh_boxes(self, ids: Tensor, xy: Tensor) -> None:
+        """Give robots ``ids`` the terrain boxes around ``xy`` [n, 2] (box_slots.py)."""
+        slots = self.cfg.box_slots
+        if slots is None:
+            return
+        centres, halfs, count = select_boxes(self._boxes, xy, slots.window, slots.slots)
+        self.sim.set_boxes(ids, centres, halfs)
+        self._slot_xy[ids] = xy
+        self.info["box_overflow"][ids] = torch.maximum(self.info["box_overflow"][ids],
+                                                       (count - slots.slots).clamp(min=0).float())
 
     # ------------------------------------------------------------------------------------------------ sensing
     def _scan(self, ids: Tensor) -> None:
@@ -281,6 +298,10 @@ class QuadrupedEnv(EnvBase):
         blown = blown | bad_action
         self.episode_step += 1
         qpos, qvel = qpos_s[:, -1], qvel_s[:, -1]
+        if cfg.box_slots is not None:
+            moved = ((qpos[:, :2] - self._slot_xy).abs().amax(-1) > cfg.box_slots.refresh).nonzero().squeeze(-1)
+            if moved.numel():
+                self._refresh_boxes(moved, qpos[moved, :2])
         v, omega, g, _ = base_state(qpos, qvel)
         qd = qvel[:, self._jv]
         tau = self.sim.actuator_force()

@@ -62,10 +62,16 @@ class SceneIndex:
     sensor_thigh: np.ndarray       # [4]
     sensor_calf: np.ndarray        # [4]
     sensor_foot: np.ndarray        # [4]
+    box_slots: np.ndarray          # [K] geom ids of the per-simulation terrain box slots (empty without slots)
 
 
-def build_scene(robot: RobotSpec, terrain: TerrainData, physics: PhysicsCfg) -> tuple[mujoco.MjModel, SceneIndex]:
-    """Compile robot + terrain into one MjModel, and look up every index the env needs."""
+def build_scene(robot: RobotSpec, terrain: TerrainData, physics: PhysicsCfg,
+                box_slots: int | None = None) -> tuple[mujoco.MjModel, SceneIndex]:
+    """Compile robot + terrain into one MjModel, and look up every index the env needs.
+
+    With ``box_slots`` = K the model holds K placeholder boxes (``box_slots.py``: each simulation fills them with
+    the terrain boxes near its robot) instead of every terrain box.
+    """
     arena = mjcf.RootElement(model="dwqpp_scene")
     arena.compiler.autolimits = True
     arena.option.timestep = physics.timestep
@@ -79,8 +85,14 @@ def build_scene(robot: RobotSpec, terrain: TerrainData, physics: PhysicsCfg) -> 
     arena.asset.add("hfield", name="terrain", nrow=rows, ncol=cols, size=list(size))
     common = dict(contype=1, conaffinity=0, group=TERRAIN_GROUP, friction=[physics.terrain_friction, 0.005, 0.0001])
     arena.worldbody.add("geom", name="terrain_hfield", type="hfield", hfield="terrain", pos=list(pos), **common)
-    for i, (cx, cy, cz, hx, hy, hz) in enumerate(np.asarray(terrain.boxes, dtype=np.float64)):
-        arena.worldbody.add("geom", name=f"terrain_box{i}", type="box", pos=[cx, cy, cz], size=[hx, hy, hz], **common)
+    if box_slots is None:
+        for i, (cx, cy, cz, hx, hy, hz) in enumerate(np.asarray(terrain.boxes, dtype=np.float64)):
+            arena.worldbody.add("geom", name=f"terrain_box{i}", type="box", pos=[cx, cy, cz], size=[hx, hy, hz],
+                                **common)
+    else:
+        for i in range(box_slots):
+            arena.worldbody.add("geom", name=f"terrain_slot{i}", type="box", pos=[0, 0, -100.0 - i],
+                                size=[0.01, 0.01, 0.01], **common)
     arena.worldbody.add("light", pos=[0, 0, 10], dir=[0, 0, -1], directional=True)
 
     model_r = mjcf.from_path(robot.mjcf_path)
@@ -112,6 +124,8 @@ def build_scene(robot: RobotSpec, terrain: TerrainData, physics: PhysicsCfg) -> 
         sensor_thigh=np.array([sid(p) for p in robot.thigh_geoms]),
         sensor_calf=np.array([sid(p) for p in robot.calf_geoms]),
         sensor_foot=np.array([sid(p) for p in robot.foot_geoms]),
+        box_slots=np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"terrain_slot{i}")
+                            for i in range(box_slots or 0)], dtype=np.int64),
     )
     if (index.actuators < 0).any() or (index.foot_sites < 0).any() or index.camera_site < 0:
         raise ValueError(f"robot {robot.name}: an actuator, foot site or camera site named in the RobotSpec is missing")

@@ -46,7 +46,7 @@ class ContextCfg:
     velocity_hidden: int = 256  # velocity head FC width
     decoder_hidden: tuple[int, ...] = (64, 128)  # o_{t+1} decoder
     point_widths: tuple[int, ...] = (64, 128)  # PointNet psi^e: 3 -> 64 -> 128
-    confidence: str = "diag"  # "diag" | "linear" | "none" (plain max-pool)
+    confidence: str = "point"  # "point" (Eq. 4) | "none" (plain max-pool)
     use_memory_age: bool = False  # per-point age as a 4th PointNet input
     memory_age_scale: float = 0.04  # age multiplier [1 / control step]
     memory_scans: int = 5  # K, scans in the memory (10 Hz scans, 0.5 s)

@@ -3,25 +3,32 @@
 o^{e,K}_t [N, M, 3] (M = K*P re-projected memory points, validity mask [N, M]) -> pooled features [N, C]:
 
     psi_i   = psi^e(o_i)                            shared per-point MLP (PointNet backbone), >= 0
-    sigma_i = sigma(o)_i                            per-point, per-feature "standard deviation" score, >= 0
+    sigma_i = sigma(o)_i >= 0                       confidence score from the point and the cloud's statistics
     C_i     = psi_i * (1 - tanh(sigma_i))           confidence filter (Eq. 4)
     out     = max_{i valid} C_i                     masked max-pool (0 where a row has no valid point)
 
-Choices (the paper is ambiguous; it calls sigma "a standard deviation operator that statistically assesses the
-diversity of the input point cloud" and also a "shared confidence mask layer" fed with each point feature):
-- sigma reads each point's feature *and* how far it lies from the cloud, in cloud standard deviations:
-  d_i = |psi_i - mean_valid(psi)| / std_valid(psi) (per feature). ``confidence="diag"`` (default) learns a
-  per-feature affine map sigma = softplus(a * d + b * psi + c) (3C parameters, O(C) per point);
-  ``"linear"`` a shared Linear over [psi, d] (2C^2 per point, about the cost of the backbone again);
-  ``"none"`` is plain PointNet max-pooling (ablation / test baseline). The statistics are masked and symmetric, so
-  the output stays invariant to point order and to padding. ``c`` starts at -3 (mask ~0.95): the layer starts close
-  to plain max-pooling. The outlier-cluster measurement in ``tests/modules/test_point_encoder.py`` compares them.
-- psi^e ends with a ReLU, so features are >= 0 and multiplying by a mask in (0, 1] can only lower a point's vote in
-  the max (with signed features a mask near 0 would *raise* negative ones).
-- Invalid points are replaced by 0 before the MLP (garbage, inf or NaN never reach a gradient) and excluded from the
-  statistics and from the max (``where`` with the dtype's lowest value, no boolean indexing: ONNX-exportable).
-- Optional per-point age (control steps since the scan, times ``age_scale``) as a 4th input feature; off by default
-  (Eq. 2 is a plain union of xyz points; see the README for the reasoning).
+Choices (the paper calls sigma "a standard deviation operator that statistically assesses the diversity of the
+input point cloud", fed with each point feature, giving "confidence masks based on the statistics of the raw
+points"; it does not say whether the mask is per point or per feature):
+- ``confidence="point"`` (default): one score per point from its feature and from how far the raw point lies
+  from the cloud, in cloud standard deviations: d_i = |o_i - mean_valid(o)| / std_valid(o) (per axis, 3 numbers);
+  sigma_i = softplus(u . psi_i + v . d_i + c), the mask broadcast over the features. Cheap: one dot product per
+  point (the PointNet itself dominates the cost, see ``benchmarks/inference.py``). A per-feature variant
+  (sigma_ij from the feature-space deviation |psi_ij - mean_j| / std_j, per-feature affine) was measured on the
+  outlier task of the tests and did no better than plain max-pooling (RMSE 1.95 vs 1.66 cm, "point" 0.54 cm;
+  1000 steps, seed 0) at about twice the training cost, so it was dropped.
+- ``"none"``: plain PointNet max-pooling (ablation / test baseline).
+  The statistics are masked and symmetric: the output stays invariant to point order and to masked padding.
+  The score starts at softplus(-3) (mask ~0.95): the layer starts close to plain max-pooling.
+- psi^e ends with a ReLU, so features are >= 0 and a mask in (0, 1] can only lower a point's vote in the max (with
+  signed features a mask near 0 would *raise* negative ones). The max-pool then multiplies by the validity mask
+  (0 for invalid points, exact for features >= 0) instead of boolean indexing: ONNX-exportable, all-invalid rows 0.
+- Invalid points are replaced by 0 before the MLP (garbage, inf or NaN never reach a value or a gradient) and are
+  excluded from the statistics.
+- Optional per-point age (control steps since the scan, times ``age_scale``) as a 4th input feature, off by default:
+  Eq. 2 is a plain union of xyz points; the re-projection drift over the 0.5 s memory (~0.05 m/s velocity error x
+  0.5 s ~ 2-3 cm) is small next to the injected sensor noise (0-30 cm), so the age adds little that the geometry
+  does not carry; the deployed policy keeps the four inputs of the contract. ``use_age=True`` costs ~nothing.
 """
 
 from __future__ import annotations
@@ -32,13 +39,17 @@ from torch import Tensor, nn
 
 from dwqpp.modules.mlp import MLP
 
-CONFIDENCE_KINDS = ("none", "diag", "linear")
+CONFIDENCE_KINDS = ("point", "none")
 
 
-def masked_max_pool(x: Tensor, mask: Tensor) -> Tensor:
-    """out_c = max_{i: mask_i} x_ic, 0 for rows with no valid point. x: [N, M, C], mask: [N, M] bool -> [N, C]."""
-    low = torch.finfo(x.dtype).min
-    pooled = torch.where(mask[..., None], x, low).amax(dim=1)  # [N, C]
+def masked_max_pool(x: Tensor, mask: Tensor, nonnegative: bool = False) -> Tensor:
+    """out_c = max_{i: mask_i} x_ic, 0 for rows with no valid point. x: [N, M, C], mask: [N, M] bool -> [N, C].
+
+    ``nonnegative=True`` (x >= 0 guaranteed) uses max(x * mask), one pass and the same result.
+    """
+    if nonnegative:
+        return (x * mask[..., None].to(x.dtype)).max(dim=1).values  # [N, C]; max (not amax): cheaper backward
+    pooled = torch.where(mask[..., None], x, torch.finfo(x.dtype).min).amax(dim=1)  # [N, C]
     any_valid = mask.to(x.dtype).amax(dim=1, keepdim=True) > 0  # [N, 1]
     return torch.where(any_valid, pooled, 0.0)
 
@@ -53,39 +64,31 @@ def masked_mean_std(x: Tensor, mask: Tensor, eps: float = 1e-6) -> tuple[Tensor,
 
 
 def confidence_filter(psi: Tensor, sigma: Tensor) -> Tensor:
-    """C(o) = psi^e(o) * (1 - tanh(sigma(o))) (DreamWaQ++ Eq. 4). psi, sigma: [N, M, C] -> [N, M, C]."""
+    """C(o) = psi^e(o) * (1 - tanh(sigma(o))) (DreamWaQ++ Eq. 4). psi [N, M, C], sigma [N, M, 1 or C] -> [N, M, C]."""
     return psi * (1.0 - torch.tanh(sigma))
 
 
 class ConfidenceSigma(nn.Module):
-    """sigma(o) >= 0 of Eq. 4 from each point feature and its deviation from the cloud (see module docstring).
+    """sigma(o)_i = softplus(u . psi_i + v . |o_i - mean(o)| / std(o) + c) >= 0, one per point (DreamWaQ++ Eq. 4).
 
     Args:
         channels: C, width of psi^e.
-        kind: ``"diag"`` (per-feature affine) or ``"linear"`` (shared Linear over [psi, d]).
+        in_dim: raw point features (3, or 4 with the age).
     """
 
-    def __init__(self, channels: int, kind: str = "diag") -> None:
+    def __init__(self, channels: int, in_dim: int = 3) -> None:
         super().__init__()
-        self.kind = kind
-        if kind == "diag":
-            self.a = nn.Parameter(torch.zeros(channels))
-            self.b = nn.Parameter(torch.zeros(channels))
-            self.c = nn.Parameter(torch.full((channels,), -3.0))
-        elif kind == "linear":
-            self.linear = nn.Linear(2 * channels, channels)
-            nn.init.zeros_(self.linear.weight)
-            nn.init.constant_(self.linear.bias, -3.0)
-        else:
-            raise ValueError(f"kind must be 'diag' or 'linear', got {kind!r}")
+        self.u = nn.Linear(channels, 1)
+        self.v = nn.Linear(in_dim, 1, bias=False)
+        nn.init.zeros_(self.u.weight)
+        nn.init.constant_(self.u.bias, -3.0)  # mask 1 - tanh(softplus(-3)) ~ 0.95 at start
+        nn.init.zeros_(self.v.weight)
 
-    def forward(self, psi: Tensor, mask: Tensor) -> Tensor:
-        """psi: [N, M, C] >= 0, mask: [N, M] bool -> sigma [N, M, C] >= 0."""
-        mean, std = masked_mean_std(psi, mask)  # [N, 1, C] x 2
-        d = (psi - mean).abs() / std  # [N, M, C], deviation in cloud stds
-        if self.kind == "diag":
-            return F.softplus(self.a * d + self.b * psi + self.c)
-        return F.softplus(self.linear(torch.cat([psi, d], dim=-1)))
+    def forward(self, x: Tensor, psi: Tensor, mask: Tensor) -> Tensor:
+        """x: raw points [N, M, in_dim], psi: [N, M, C], mask: [N, M] bool -> sigma [N, M, 1] >= 0."""
+        mean, std = masked_mean_std(x, mask)  # [N, 1, in_dim] x 2
+        d = (x - mean).abs() / std  # [N, M, in_dim], deviation in cloud stds
+        return F.softplus(self.u(psi) + self.v(d))  # [N, M, 1]
 
 
 class PointEncoder(nn.Module):
@@ -93,7 +96,7 @@ class PointEncoder(nn.Module):
 
     Args:
         widths: per-point MLP widths, e.g. ``(64, 128)`` = 3-64-128; the last one is C.
-        confidence: ``"diag"``, ``"linear"`` or ``"none"``.
+        confidence: ``"point"`` (Eq. 4) or ``"none"`` (plain max-pool).
         use_age: append the per-point age as a 4th input feature.
         age_scale: multiplier of the age (e.g. 1/25 makes 25 control steps = 0.5 s read 1).
     """
@@ -101,7 +104,7 @@ class PointEncoder(nn.Module):
     def __init__(
         self,
         widths: tuple[int, ...] = (64, 128),
-        confidence: str = "diag",
+        confidence: str = "point",
         use_age: bool = False,
         age_scale: float = 0.04,
     ) -> None:
@@ -113,31 +116,36 @@ class PointEncoder(nn.Module):
         self.use_age, self.age_scale = use_age, age_scale
         in_dim = 4 if use_age else 3
         self.psi = MLP(in_dim, widths[:-1], widths[-1], out_act=nn.ReLU())
-        self.sigma = ConfidenceSigma(widths[-1], confidence) if confidence != "none" else None
+        self.sigma = ConfidenceSigma(widths[-1], in_dim) if confidence == "point" else None
         self.out_dim = widths[-1]
 
-    def point_features(self, points: Tensor, mask: Tensor, age: Tensor | None = None) -> Tensor:
-        """Confidence-filtered per-point features C(o) [N, M, C] (before pooling); invalid points give psi(0)."""
+    def inputs(self, points: Tensor, mask: Tensor, age: Tensor | None = None) -> Tensor:
+        """Sanitised per-point input [N, M, 3 or 4]: invalid points are 0, the age is appended when used."""
         x = torch.where(mask[..., None], points, 0.0)  # [N, M, 3], garbage of invalid points removed
-        if self.use_age:
-            if age is None:
-                raise ValueError("this PointEncoder was built with use_age=True: pass the per-point age [N, M]")
-            a = torch.where(mask, age.to(points.dtype) * self.age_scale, 0.0)  # [N, M]
-            x = torch.cat([x, a[..., None]], dim=-1)  # [N, M, 4]
+        if not self.use_age:
+            return x
+        if age is None:
+            raise ValueError("this PointEncoder was built with use_age=True: pass the per-point age [N, M]")
+        a = torch.where(mask, age.to(points.dtype) * self.age_scale, 0.0)  # [N, M]
+        return torch.cat([x, a[..., None]], dim=-1)  # [N, M, 4]
+
+    def point_features(self, points: Tensor, mask: Tensor, age: Tensor | None = None) -> Tensor:
+        """Confidence-filtered per-point features C(o) [N, M, C] >= 0 (Eq. 4, before pooling)."""
+        x = self.inputs(points, mask, age)  # [N, M, 3 or 4]
         psi = self.psi(x)  # [N, M, C], >= 0
         if self.sigma is None:
             return psi
-        return confidence_filter(psi, self.sigma(psi, mask))
+        return confidence_filter(psi, self.sigma(x, psi, mask))  # [N, M, C]
 
     def forward(self, points: Tensor, mask: Tensor, age: Tensor | None = None) -> Tensor:
         """Encode a point cloud.
 
         Args:
-            points: [N, M, 3] xyz in the current body frame [m]; invalid entries may hold anything.
+            points: [N, M, 3] xyz in the current body frame [m]; invalid entries may hold anything (inf, NaN).
             mask: [N, M] bool, True for valid points.
             age: [N, M] per-point age (control steps), only read when ``use_age``.
 
         Returns:
             Pooled features [N, C]; 0 for a row with no valid point.
         """
-        return masked_max_pool(self.point_features(points, mask, age), mask)
+        return masked_max_pool(self.point_features(points, mask, age), mask, nonnegative=True)

@@ -19,7 +19,7 @@ from torchrl.data import Binary, Composite, Unbounded
 
 from dwqpp.envs import layout
 from dwqpp.transforms.base import ObsTransform, reset_rows
-from dwqpp.transforms.se3 import inverse_transform_points, quat_to_matrix
+from dwqpp.transforms.se3 import quat_to_matrix
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -45,14 +45,33 @@ class MemoryCfg:
 
 
 class MemoryState(NamedTuple):
-    """State of the memory; stored scans are in the anchor frame (body frame at the newest scan)."""
+    """State of the memory; stored scans are in the anchor frame (body frame at the newest scan).
 
-    scans: Tensor       # [N, K, P, 3] points, 0 where masked [m]
-    mask: Tensor        # [N, K, P] bool, False for missed rays and empty slots
+    Points are homogeneous (x, y, z, w) with w = 1 for a valid point and (0, 0, 0, 0) for a missed ray or an empty
+    slot: one batched product then re-projects the valid points and keeps the others at exactly 0.
+    """
+
+    scans: Tensor       # [N, K, P, 4] homogeneous points [m], newest slot first
     age: Tensor         # [N, K] control steps since each scan was measured, 0 for empty slots
     q_anchor: Tensor    # [N, 4] IMU orientation at the newest scan (w, x, y, z)
     q_now: Tensor       # [N, 4] IMU orientation now
     p: Tensor           # [N, 3] current body origin in the anchor frame [m]
+
+    @property
+    def mask(self) -> Tensor:
+        """[N, K, P] bool, False for missed rays and empty slots."""
+        return self.scans[..., 3] > 0.5
+
+
+def _homogeneous(points: Tensor, mask: Tensor) -> Tensor:
+    """(x, y, z, 1) for valid points, 0 elsewhere. [M, P, 3], [M, P] -> [M, P, 4]."""
+    w = mask[..., None].to(points.dtype)
+    return torch.cat((points * w, w), dim=-1)
+
+
+def _to_frame(scans: Tensor, r_rel: Tensor, p: Tensor) -> Tensor:
+    """R^T (x - p) w for homogeneous rows: x_h @ [R; -p^T R]. [M, Q, 4], [M, 3, 3], [M, 3] -> [M, Q, 3]."""
+    return torch.bmm(scans, torch.cat((r_rel, -(p[:, None] @ r_rel)), dim=1))
 
 
 def memory_init(n: int, k: int, p: int, *, like: Tensor) -> MemoryState:
@@ -60,14 +79,8 @@ def memory_init(n: int, k: int, p: int, *, like: Tensor) -> MemoryState:
     kw = {"dtype": like.dtype, "device": like.device}
     q = torch.zeros(n, 4, **kw)
     q[:, 0] = 1.0
-    return MemoryState(
-        scans=torch.zeros(n, k, p, 3, **kw),
-        mask=torch.zeros(n, k, p, dtype=torch.bool, device=like.device),
-        age=torch.zeros(n, k, **kw),
-        q_anchor=q,
-        q_now=q.clone(),
-        p=torch.zeros(n, 3, **kw),
-    )
+    return MemoryState(scans=torch.zeros(n, k, p, 4, **kw), age=torch.zeros(n, k, **kw), q_anchor=q,
+                       q_now=q.clone(), p=torch.zeros(n, 3, **kw))
 
 
 def memory_reset(state: MemoryState, rows: Tensor, points: Tensor, mask: Tensor, scan_age: Tensor,
@@ -78,20 +91,16 @@ def memory_reset(state: MemoryState, rows: Tensor, points: Tensor, mask: Tensor,
     """
     idx = rows.nonzero().squeeze(-1)                                          # [M]
     m, (_, k, P, _) = idx.numel(), state.scans.shape
-    scans = points.new_zeros(m, k, P, 3)
-    scans[:, 0] = points[idx] * mask[idx, :, None]
-    new_mask = mask.new_zeros(m, k, P)
-    new_mask[:, 0] = mask[idx]
+    scans = state.scans.new_zeros(m, k, P, 4)
+    scans[:, 0] = _homogeneous(points[idx], mask[idx])
     age = state.age.new_zeros(m, k)
     age[:, 0] = scan_age[idx].to(age.dtype)
-    identity = torch.zeros_like(state.p[idx])
     return MemoryState(
         scans=state.scans.index_copy(0, idx, scans),
-        mask=state.mask.index_copy(0, idx, new_mask),
         age=state.age.index_copy(0, idx, age),
         q_anchor=state.q_anchor.index_copy(0, idx, q[idx]),
         q_now=state.q_now.index_copy(0, idx, q[idx]),
-        p=state.p.index_copy(0, idx, identity),
+        p=state.p.index_copy(0, idx, torch.zeros_like(state.p[idx])),
     )
 
 
@@ -117,16 +126,13 @@ def memory_step(state: MemoryState, points: Tensor, mask: Tensor, new_scan: Tens
     idx = new_scan.nonzero().squeeze(-1)                                      # [M] rows re-anchored now
     if idx.numel() == 0:
         return state._replace(age=age, q_now=q.clone(), p=p)
-    _, k, P, _ = state.scans.shape
-    old = state.scans[idx, : k - 1].reshape(idx.numel(), (k - 1) * P, 3)      # [M, (K-1)*P, 3] anchor frame
-    old = inverse_transform_points(old, r_rel[idx], p[idx]).reshape(idx.numel(), k - 1, P, 3)  # Eq. 3, frame now
-    fresh = points[idx] * mask[idx, :, None]                                  # [M, P, 3]
-    scans = state.scans.index_copy(0, idx, torch.cat((fresh[:, None], old), dim=1))
-    new_mask = state.mask.index_copy(0, idx, torch.cat((mask[idx, None], state.mask[idx, : k - 1]), dim=1))
+    m, (_, k, P, _) = idx.numel(), state.scans.shape
+    old = state.scans[idx, : k - 1].reshape(m, (k - 1) * P, 4)                # [M, (K-1)*P, 4] anchor frame
+    old = torch.cat((_to_frame(old, r_rel[idx], p[idx]), old[..., 3:]), dim=-1)  # Eq. 3: in the frame now
+    pushed = torch.cat((_homogeneous(points[idx], mask[idx]), old), dim=1)       # [M, K*P, 4]
     age = age.index_copy(0, idx, torch.cat((torch.zeros_like(age[idx, :1]), age[idx, : k - 1]), dim=1))
     return MemoryState(
-        scans=scans,
-        mask=new_mask,
+        scans=state.scans.index_copy(0, idx, pushed.reshape(m, k, P, 4)),
         age=age,
         q_anchor=state.q_anchor.index_copy(0, idx, q[idx]),
         q_now=q.clone(),
@@ -142,10 +148,9 @@ def memory_readout(state: MemoryState) -> tuple[Tensor, Tensor, Tensor]:
     """
     n, k, P, _ = state.scans.shape
     r_rel = quat_to_matrix(state.q_anchor).mT @ quat_to_matrix(state.q_now)  # [N, 3, 3]
-    pts = inverse_transform_points(state.scans.reshape(n, k * P, 3), r_rel, state.p)  # [N, K*P, 3]
-    mask = state.mask.reshape(n, k * P)                                       # [N, K*P]
-    age = state.age[:, :, None].expand(n, k, P).reshape(n, k * P)             # [N, K*P]
-    return pts * mask[..., None], mask, age * mask
+    pts = _to_frame(state.scans.reshape(n, k * P, 4), r_rel, state.p)        # [N, K*P, 3]
+    w = state.scans[..., 3]                                                   # [N, K, P] 1 valid, 0 not
+    return pts, (w > 0.5).reshape(n, k * P), (w * state.age[:, :, None]).reshape(n, k * P)
 
 
 class ExteroceptiveMemory(ObsTransform):
@@ -175,9 +180,9 @@ class ExteroceptiveMemory(ObsTransform):
             setattr(self, name, value)
 
     def _write(self, td: TensorDictBase) -> TensorDictBase:
-        pts, mask, age = memory_readout(self.state)
+        pts, mask, age = memory_readout(self.state)                       # fresh tensors, no clone needed
         c = self.cfg
-        td.set(c.out_points_key, pts).set(c.out_mask_key, mask.clone()).set(c.out_age_key, age)
+        td.set(c.out_points_key, pts).set(c.out_mask_key, mask).set(c.out_age_key, age)
         return td
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:

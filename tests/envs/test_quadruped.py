@@ -75,7 +75,8 @@ def test_height_scan_reproduces_staircase_within_1cm() -> None:
     """On a staircase tile the 187-point height scan matches MuJoCo's own vertical ray casts to 1 cm."""
     tile = TileParams(kind="linear_stairs", step_rise=0.17, step_run=0.3, num_steps=8)
     terrain = single_tile_terrain(tile, rng=np.random.default_rng(0))
-    env = QuadrupedEnv(QuadrupedCfg(num_envs=4, camera=False, curriculum=False, nthread=1), terrain=terrain, seed=0)
+    cfg = QuadrupedCfg(num_envs=4, camera=False, curriculum=False, nthread=1, box_slots=None)   # every box in the model
+    env = QuadrupedEnv(cfg, terrain=terrain, seed=0)
     td = env.reset()
     # put the robots on the flight at several places: the scan then straddles stair edges
     qpos = env.sim.qpos().clone()

@@ -1,0 +1,136 @@
+"""Simulation throughput: the full env against the native MuJoCo ceiling, measured side by side in one run.
+
+    python benchmarks/sim_throughput.py                 # N = 256 and 1024, blind and camera, default terrain mix
+    python benchmarks/sim_throughput.py --num-envs 1024 --steps 100
+
+Ceiling = the same MjModel, the same robot states and joint targets, stepped with the same substeps by
+``mujoco.batch.Batch`` on the same native threads, with nothing else (no observation, reward or TorchRL work).
+It also prints the physics cost per robot-substep on ONE thread for every terrain kind of the training grid.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import time
+
+import mujoco
+import numpy as np
+import torch
+from mujoco import batch as mjbatch
+from tensordict import TensorDict
+
+from dwqpp.envs.quadruped import QuadrupedCfg, QuadrupedEnv
+from dwqpp.envs.terrain import TerrainCfg
+
+
+def make_env(n: int, camera: bool, nthread: int, seed: int = 0) -> QuadrupedEnv:
+    terrain = TerrainCfg()
+    cfg = QuadrupedCfg(num_envs=n, camera=camera, nthread=nthread, terrain=terrain,
+                       max_init_level=terrain.num_levels - 1)      # robots spread over every level and kind
+    return QuadrupedEnv(cfg, seed=seed)
+
+
+def actions(n: int, steps: int, seed: int) -> torch.Tensor:
+    g = torch.Generator().manual_seed(seed)
+    return 0.3 * torch.randn(steps, n, 12, generator=g)                  # a moving robot, not a statue
+
+
+def time_env(env: QuadrupedEnv, acts: torch.Tensor, warmup: int) -> float:
+    """Policy steps per second of env.step (TorchRL step: _step + spec bookkeeping), auto-resets included."""
+    td = env.reset()
+    for i in range(acts.shape[0]):
+        if i == warmup:
+            t0 = time.perf_counter()
+        td["action"] = acts[i]
+        td = env.step(td)["next"]
+        done = td["done"]
+        if done.any():
+            td = env.reset(td.set("_reset", done))
+    return (acts.shape[0] - warmup) * env.batch_size[0] / (time.perf_counter() - t0)
+
+
+def time_ceiling(env: QuadrupedEnv, acts: torch.Tensor, warmup: int, nthread: int) -> float:
+    """The same model and states, stepped natively with nothing else."""
+    n = env.batch_size[0]
+    b = mjbatch.Batch(env.model, n, nthread=nthread, persistent=True)
+    b.bind("qpos")[:] = env.sim.qpos().double().numpy()
+    b.forward()
+    ctrl = b.bind("ctrl")
+    q0 = np.asarray(env.cfg.robot.default_pose)
+    act_ids = env.index.actuators
+    for i in range(acts.shape[0]):
+        if i == warmup:
+            t0 = time.perf_counter()
+        ctrl[:, act_ids] = q0 + env.cfg.robot.action_scale * acts[i].double().numpy()
+        b.step(nstep=env.cfg.physics.substeps)
+    return (acts.shape[0] - warmup) * n / (time.perf_counter() - t0)
+
+
+def per_kind_cost(env: QuadrupedEnv, robots: int = 64, steps: int = 40) -> dict[str, float]:
+    """Physics microseconds per robot-substep on one thread, robots placed on tiles of one kind (all levels)."""
+    t = env.terrain
+    out = {}
+    g = torch.Generator().manual_seed(0)
+    for kind in sorted(set(t.tile_types)):
+        cols = [c for c, k in enumerate(t.tile_types) if k == kind]
+        b = mjbatch.Batch(env.model, robots, nthread=1, persistent=True)
+        qpos = b.bind("qpos")
+        qpos[:] = env.model.qpos0
+        lv = torch.randint(0, t.num_levels, (robots,), generator=g)
+        cc = torch.tensor(cols)[torch.randint(0, len(cols), (robots,), generator=g)]
+        xy = torch.tensor(t.tile_origins[lv.numpy(), cc.numpy(), :2]) + (torch.rand(robots, 2, generator=g) - 0.5) * 3
+        qpos[:, :2] = xy.double().numpy()
+        qpos[:, 2] = env.terrain_height(xy).double().numpy() + env.cfg.robot.spawn_height
+        qpos[:, env.index.joint_qpos] = env.cfg.robot.default_pose
+        b.forward()
+        ctrl = b.bind("ctrl")
+        acts = actions(robots, steps, seed=1)
+        q0 = np.asarray(env.cfg.robot.default_pose)
+        for i in range(steps):
+            if i == 5:
+                t0 = time.perf_counter()
+            ctrl[:, env.index.actuators] = q0 + 0.25 * acts[i].double().numpy()
+            b.step(nstep=env.cfg.physics.substeps)
+        out[kind] = (time.perf_counter() - t0) / ((steps - 5) * robots * env.cfg.physics.substeps) * 1e6
+    return out
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--num-envs", type=int, nargs="+", default=[256, 1024])
+    p.add_argument("--steps", type=int, default=60)
+    p.add_argument("--warmup", type=int, default=10)
+    p.add_argument("--nthread", type=int, default=2)
+    p.add_argument("--torch-threads", type=int, default=1)
+    args = p.parse_args()
+    torch.set_num_threads(args.torch_threads)
+    print(f"mujoco {mujoco.__version__}, torch {torch.__version__}, {args.nthread} physics threads, "
+          f"{args.torch_threads} torch thread(s), {args.steps - args.warmup} timed steps")
+    print(f"{'N':>6} {'variant':>10} {'env steps/s':>12} {'ceiling':>10} {'ratio':>6}")
+    env = None
+    for n in args.num_envs:
+        for camera in (False, True):
+            env = make_env(n, camera, args.nthread)
+            acts = actions(n, args.steps, seed=0)
+            ceil = time_ceiling(env, acts, args.warmup, args.nthread)
+            rate = time_env(env, acts, args.warmup)
+            ceil2 = time_ceiling(env, acts, args.warmup, args.nthread)   # before and after: machine noise
+            ceil = 0.5 * (ceil + ceil2)
+            name = "camera" if camera else "blind"
+            print(f"{n:>6} {name:>10} {rate:>12.0f} {ceil:>10.0f} {rate / ceil:>6.2f}")
+    assert env is not None
+    cfg_phys = env.cfg.physics
+    print(f"\nphysics per robot-substep, 1 thread ({cfg_phys.cone} cone, {cfg_phys.iterations} iterations, "
+          f"{cfg_phys.ls_iterations} line-search):")
+    costs = per_kind_cost(env)
+    props = dict(zip(env.cfg.terrain.tile_types, env.cfg.terrain.proportions, strict=True))
+    for kind, us in costs.items():
+        print(f"  {kind:>12}: {us:6.1f} us")
+    mix = sum(costs[k] * props.get(k, 0.0) for k in costs) / sum(props.get(k, 0.0) for k in costs)
+    print(f"  {'training mix':>12}: {mix:6.1f} us (weighted by the default column proportions)")
+
+
+
+if __name__ == "__main__":
+    main()
