@@ -90,7 +90,9 @@ def train_step(policy: nn.Module, critic: Critic, h_enc: HeightEncoder | None, b
     if h_enc is None:
         out = policy(b["proprio"], b["proprio_history"], b["v_true"], b["boot_mask"])
     else:
-        out = policy(b["proprio"], b["proprio_history"], b["memory_points"], b["memory_mask"], b["v_true"], b["boot_mask"])
+        out = policy(
+            b["proprio"], b["proprio_history"], b["memory_points"], b["memory_mask"], b["v_true"], b["boot_mask"]
+        )
     logp = torch.distributions.Normal(out.loc, out.scale).log_prob(b["action"]).sum(-1)
     loss = -(logp * b["adv"]).mean() + critic(b["privileged"], b["height_scan"]).pow(2).mean()
     loss = loss + (out.v_hat - b["v_true"]).pow(2).mean() + (out.o_next_hat - b["o_next"]).pow(2).mean()
@@ -107,7 +109,9 @@ def rollout_step(policy: nn.Module, b: dict[str, Tensor], blind: bool) -> None:
         if blind:
             policy(b["proprio"], b["proprio_history"], b["v_true"], b["boot_mask"])
         else:
-            policy(b["proprio"], b["proprio_history"], b["memory_points"], b["memory_mask"], b["v_true"], b["boot_mask"])
+            policy(
+                b["proprio"], b["proprio_history"], b["memory_points"], b["memory_mask"], b["v_true"], b["boot_mask"]
+            )
 
 
 def deployed_latency(args: argparse.Namespace, gen: torch.Generator) -> None:
@@ -132,7 +136,8 @@ def deployed_latency(args: argparse.Namespace, gen: torch.Generator) -> None:
             traced = torch.jit.trace(net, ex)
             eager = timeit(lambda net=net, ex=ex: net(*ex), args.runs, warmup=20)[1]
             jit = timeit(lambda traced=traced, ex=ex: traced(*ex), args.runs, warmup=20)[1]
-        print(f"{name:32s} K*P={0 if blind else args.points_per_scan * args.scans:4d}  eager {eager:6.3f}  trace {jit:6.3f}")
+        kp = 0 if blind else args.points_per_scan * args.scans
+        print(f"{name:32s} K*P={kp:4d}  eager {eager:6.3f}  trace {jit:6.3f}")
 
 
 def training_cost(args: argparse.Namespace, gen: torch.Generator) -> dict[str, tuple[float, float]]:
@@ -181,7 +186,7 @@ def pointnet_sweep(args: argparse.Namespace, gen: torch.Generator) -> None:
     widths = ((16, 32), (32, 64)) if args.quick else ((16, 32), (32, 64), (64, 128))
     print(f"{'widths':10s} {'filter':8s} " + " ".join(f"P={p:<4d}fp32 bf16 " for p in ps))
     for w in widths:
-        for conf in ("none", "point", "feature"):
+        for conf in ("none", "point"):
             enc = PointEncoder(w, conf)
             cells = []
             for p in ps:
@@ -199,7 +204,7 @@ def pointnet_sweep(args: argparse.Namespace, gen: torch.Generator) -> None:
                 t32 = timeit(fp32, args.repeats, warmup=1)[0] * scale
                 t16 = timeit(bf16, args.repeats, warmup=1)[0] * scale
                 cells.append(f"{t32:8.0f} {t16:5.0f} ")
-            print(f"{str(w):10s} {conf:8s} " + " ".join(cells), flush=True)
+            print(f"{w!s:10s} {conf:8s} " + " ".join(cells), flush=True)
 
 
 def main() -> None:

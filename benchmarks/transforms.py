@@ -4,9 +4,10 @@
 
 The chain is the training pipeline: sensor bias -> point noise -> memory (K = 5), delay -> proprio noise ->
 Roll-Drop -> history (H = 5). Steps go through ``step_and_maybe_reset`` (auto-resets included, as in a collector).
-Bare-env blocks and chain blocks alternate and the medians are reported, which keeps a loaded machine's noise out
-of the ratio. ``--env auto`` uses the Go1 env when ``dwqpp.envs.quadruped`` imports, else the toy env of
-``tests/toy_env.py``; it prints which one ran. Another env plugs in through :func:`run_benchmark`.
+Bare-env blocks and chain blocks alternate; medians and the fastest blocks are reported (on a shared machine the
+fastest block is the best estimate of the uncontended cost). ``--env auto`` uses the Go1 env when
+``dwqpp.envs.quadruped`` builds, else the toy env of ``tests/toy_env.py``; it prints which one ran. Another env
+plugs in through :func:`run_benchmark` (a ``(num_envs, seed) -> EnvBase`` factory).
 """
 
 from __future__ import annotations
@@ -103,8 +104,9 @@ def run_benchmark(factory: EnvFactory, num_envs: int, steps: int, blocks: int = 
             per_t[name].append(sum(v) / steps)
     ms = lambda x: 1e3 * statistics.median(x)  # noqa: E731
     per = {k: ms(v) for k, v in per_t.items()}
+    chain_blocks = [sum(v[i] for v in per_t.values()) for i in range(blocks)]
     return {"env_ms": ms(t_bare), "env_chain_ms": ms(t_chain), "chain_ms": sum(per.values()),
-            "per_transform_ms": per}
+            "env_min_ms": 1e3 * min(t_bare), "chain_min_ms": 1e3 * min(chain_blocks), "per_transform_ms": per}
 
 
 def main() -> None:
@@ -128,9 +130,10 @@ def main() -> None:
     print(f"env: {name}\nN = {args.num_envs}, torch threads = {torch.get_num_threads()}, "
           f"{args.blocks} x {args.steps} steps per variant")
     r = run_benchmark(factory, args.num_envs, args.steps, args.blocks)
-    print(f"env step                   {r['env_ms']:8.2f} ms / step")
-    print(f"chain (inside transforms)  {r['chain_ms']:8.2f} ms / step   ratio chain / env = "
-          f"{r['chain_ms'] / r['env_ms']:.3f}")
+    print(f"env step                   {r['env_ms']:8.2f} ms / step  (fastest block {r['env_min_ms']:.2f})")
+    print(f"chain (inside transforms)  {r['chain_ms']:8.2f} ms / step  (fastest block {r['chain_min_ms']:.2f})   "
+          f"ratio chain / env = {r['chain_ms'] / r['env_ms']:.3f} (fastest blocks "
+          f"{r['chain_min_ms'] / r['env_min_ms']:.3f})")
     for k, v in r["per_transform_ms"].items():
         print(f"    {k:22s} {v:6.2f} ms")
     print(f"env step + chain           {r['env_chain_ms']:8.2f} ms / step   (difference "

@@ -104,10 +104,12 @@ def cpu_context_cfg(variant: str = "full") -> ContextCfg:
     """Widths chosen by ``benchmarks/inference.py`` for CPU training (see README): same latents, cheaper MLPs."""
     return replace(
         ContextCfg(variant=variant),
-        mixer_channel_hidden=32,
+        mixer_hidden=64,
+        mixer_channel_hidden=16,
         mixer_layers=1,
-        fusion_channel_hidden=32,
-        point_widths=(32, 64),
+        fusion_hidden=64,
+        fusion_channel_hidden=16,
+        point_widths=(16, 32),
     )
 
 

@@ -40,7 +40,7 @@ def test_gaussian_head_bounds_and_finite_grads_under_extreme_inputs(scale: float
     torch.manual_seed(0)
     head = GaussianHead(8, 4)
     x = torch.full((16, 8), scale) * torch.randn(16, 8).sign()
-    z, mu, sigma = head(x, eps=torch.randn(16, 4))
+    z, _mu, sigma = head(x, eps=torch.randn(16, 4))
     assert ((sigma >= 0.0) & (sigma <= 5.0)).all() and torch.isfinite(z).all() and torch.isfinite(sigma).all()
     assert (sigma == 5.0).any() and (sigma < 1e-3).any()  # both bounds reached
     (z.sum() + sigma.sum()).backward()

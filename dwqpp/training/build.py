@@ -1,0 +1,134 @@
+"""Assembly in the order of the paper's method: env -> observation pipeline -> networks -> losses."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
+from torch import Tensor, nn
+from torchrl.envs import Compose, TransformedEnv
+from torchrl.modules import ProbabilisticActor, ValueOperator
+from torchrl.modules.distributions import IndependentNormal
+
+from dwqpp.envs import layout
+from dwqpp.envs.observations import PRIVILEGED_DIM
+from dwqpp.envs.quadruped import QuadrupedEnv
+from dwqpp.envs.terrain import TerrainData
+from dwqpp.modules.actor_critic import Actor, Critic
+from dwqpp.modules.context import DreamWaQEncoder, DreamWaQppEncoder
+from dwqpp.modules.fusion import HeightEncoder
+from dwqpp.modules.policy import BlindPolicyModule, PolicyModule
+from dwqpp.objectives.dreamwaqpp_loss import DreamWaQppLoss
+from dwqpp.training.config import TrainCfg
+from dwqpp.transforms.delay import ProprioDelay
+from dwqpp.transforms.history import ProprioHistory
+from dwqpp.transforms.memory import ExteroceptiveMemory
+from dwqpp.transforms.point_noise import PointNoise
+from dwqpp.transforms.proprio_noise import ProprioNoise
+from dwqpp.transforms.roll_drop import RollDrop
+from dwqpp.transforms.sensor_bias import SensorBias
+
+POLICY_OUT = ("loc", "scale", "v_hat", "z_p", "z_e", "z_pe", "mu_p", "sigma_p", "mu_pe", "sigma_pe", "o_next_hat",
+              "h_hat", "eps_p", "eps_pe")
+BLIND_OUT = ("loc", "scale", "v_hat", "z_p", "mu_p", "sigma_p", "o_next_hat", "eps_p")
+
+
+def make_env(cfg: TrainCfg, *, seed: int, terrain: TerrainData | None = None, extra: list | None = None) -> TransformedEnv:
+    """The quadruped env wrapped in the paper's observation pipeline (each transform seeded from ``seed``).
+
+    Order: delay (200 Hz) -> proprio noise -> history -> [sensor bias -> point noise -> (extra, e.g. a failure
+    mode) -> memory] -> Roll-Drop. ``extra`` transforms go right before the memory.
+    """
+    base = QuadrupedEnv(cfg.env, terrain=terrain, seed=seed)
+    g = [torch.Generator().manual_seed(seed * 7919 + i + 1) for i in range(6)]
+    o = cfg.obs
+    chain = [ProprioDelay(o.delay, generator=g[0]), ProprioNoise(o.proprio_noise, generator=g[1]),
+             ProprioHistory(o.history)]
+    if not cfg.blind:
+        chain += [SensorBias(o.sensor_bias, generator=g[2]), PointNoise(o.point_noise, generator=g[3]),
+                  *(extra or []), ExteroceptiveMemory(o.memory)]
+    chain.append(RollDrop(o.roll_drop, generator=g[4]))
+    return TransformedEnv(base, Compose(*chain))
+
+
+class RolloutNoise(TensorDictModuleBase):
+    """Writes the latent noise (eps_p, eps_pe ~ N(0, I)) and the AdaBoot mask (~ Bernoulli(p_boot), Eq. 7) before
+    the actor, so the PPO update can recompute the exact rollout policy. ``deterministic``: zeros and v_hat."""
+
+    def __init__(self, eps_p_dim: int, eps_pe_dim: int | None, p_boot: nn.Module, *, generator: torch.Generator) -> None:
+        super().__init__()
+        self.eps_p_dim, self.eps_pe_dim, self.p_boot, self.generator = eps_p_dim, eps_pe_dim, p_boot, generator
+        self.in_keys = []
+        self.out_keys = ["eps_p", "boot_mask"] + (["eps_pe"] if eps_pe_dim else [])
+        self.deterministic = False
+
+    def forward(self, td: TensorDictBase) -> TensorDictBase:
+        n = td.batch_size[0]
+        if self.deterministic:
+            td.set("eps_p", torch.zeros(n, self.eps_p_dim))
+            td.set("boot_mask", torch.ones(n, 1, dtype=torch.bool))
+            if self.eps_pe_dim:
+                td.set("eps_pe", torch.zeros(n, self.eps_pe_dim))
+            return td
+        td.set("eps_p", torch.randn(n, self.eps_p_dim, generator=self.generator))
+        if self.eps_pe_dim:
+            td.set("eps_pe", torch.randn(n, self.eps_pe_dim, generator=self.generator))
+        p = float(self.p_boot.p_boot)                                                     # AdaBoot buffer
+        td.set("boot_mask", torch.rand(n, 1, generator=self.generator) < p)
+        return td
+
+
+class PrivilegedCritic(nn.Module):
+    """V(s^priv, g_theta_h(h)): the critic reads the encoded height scan, the contrastive anchor of Eq. 12."""
+
+    def __init__(self, critic: Critic, height_encoder: HeightEncoder) -> None:
+        super().__init__()
+        self.critic, self.height_encoder = critic, height_encoder
+
+    def forward(self, privileged: Tensor, height_scan: Tensor) -> Tensor:
+        return self.critic(privileged, self.height_encoder(height_scan))
+
+
+@dataclass
+class Agent:
+    """Everything the PPO loop and the recipes need."""
+
+    actor: ProbabilisticActor            # training actor (reads stored noise)
+    rollout_policy: TensorDictSequential  # RolloutNoise + actor, for the collector
+    noise: RolloutNoise
+    critic: ValueOperator
+    loss: DreamWaQppLoss
+    encoder: nn.Module
+    policy_module: nn.Module
+
+
+def make_agent(cfg: TrainCfg, *, seed: int) -> Agent:
+    """Networks (DreamWaQ++ Sec. Encoders, Mixer; asymmetric actor-critic) and the composed loss (Eq. 6-14)."""
+    torch.manual_seed(seed)                       # network initialisation; the recipe is the only seeding site
+    ctx, ac = cfg.context, cfg.actor_critic
+    G = cfg.env.height_scan.num_points
+    if cfg.blind:
+        encoder: nn.Module = DreamWaQEncoder(ctx)
+        policy: nn.Module = BlindPolicyModule(encoder, Actor(ctx.z_p, ac))
+        in_keys = [layout.PROPRIO, "proprio_history", layout.BASE_LIN_VEL, "boot_mask", "eps_p"]
+        out_keys, eps_pe, height_decoder = list(BLIND_OUT), None, None
+    else:
+        encoder = DreamWaQppEncoder(ctx)
+        policy = PolicyModule(encoder, Actor(ctx.z_pe, ac))
+        in_keys = [layout.PROPRIO, "proprio_history", "memory_points", "memory_mask", layout.BASE_LIN_VEL,
+                   "boot_mask", "eps_p", "eps_pe"]
+        out_keys, eps_pe, height_decoder = list(POLICY_OUT), ctx.eps_pe_dim, encoder.height_decoder
+    module = TensorDictModule(policy, in_keys=in_keys, out_keys=out_keys)
+    actor = ProbabilisticActor(module, in_keys=["loc", "scale"], distribution_class=IndependentNormal,
+                               return_log_prob=True)
+    height_encoder = HeightEncoder(G, ctx.z_pe, ctx.height_encoder_hidden)
+    critic = ValueOperator(PrivilegedCritic(Critic(PRIVILEGED_DIM, ctx.z_pe, ac), height_encoder),
+                           in_keys=[layout.PRIVILEGED, layout.HEIGHT_SCAN])
+    loss = DreamWaQppLoss(actor, critic, cfg.loss, height_encoder=None if cfg.blind else height_encoder,
+                          proprio_decoder=encoder.proprio.decoder, height_decoder=height_decoder,
+                          generator=torch.Generator().manual_seed(seed + 101))
+    noise = RolloutNoise(ctx.z_p, eps_pe, loss.adaboot, generator=torch.Generator().manual_seed(seed + 202))
+    return Agent(actor=actor, rollout_policy=TensorDictSequential(noise, actor), noise=noise, critic=critic,
+                 loss=loss, encoder=encoder, policy_module=policy)

@@ -1,0 +1,81 @@
+"""Checkpoints: written atomically (temp file + ``os.replace``), refused when anything is non-finite."""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import torch
+
+if TYPE_CHECKING:
+    from dwqpp.training.trainer import Trainer
+
+FORMAT_VERSION = 1
+
+
+def _generators(trainer: Trainer) -> dict[str, torch.Generator]:
+    gens = {"shuffle": trainer.shuffle, "noise": trainer.agent.noise.generator, "env": trainer.base_env._gen}
+    for i, t in enumerate(trainer.env.transform):
+        g = getattr(t, "generator", None)
+        if isinstance(g, torch.Generator):
+            gens[f"transform{i}"] = g
+    return gens
+
+
+def save_checkpoint(path: Path, trainer: Trainer) -> None:
+    """Write the run's state to ``path``; raise (keeping the previous file) if a parameter is non-finite."""
+    model = trainer.loss.state_dict()
+    bad = [k for k, v in model.items() if torch.is_tensor(v) and v.is_floating_point() and not torch.isfinite(v).all()]
+    if bad:
+        raise RuntimeError(f"refusing to checkpoint non-finite tensors: {bad[:5]}")
+    state = {
+        "format": FORMAT_VERSION,
+        "iteration": trainer.iteration,
+        "frames": trainer.frames,
+        "wall_s": trainer.wall,
+        "lr": trainer.lr,
+        "model": model,
+        "optimizer": trainer.optim.state_dict(),
+        "reward_curriculum": trainer.curriculum.state_dict(),
+        "terrain_levels": trainer.base_env.levels.clone(),
+        "running_return": trainer.running_return.clone(),
+        "running_length": trainer.running_length.clone(),
+        "generators": {k: g.get_state() for k, g in _generators(trainer).items()},
+        "config": dataclasses.asdict(trainer.cfg),
+    }
+    tmp = path.with_suffix(path.suffix + ".tmp")
+    torch.save(state, tmp)
+    os.replace(tmp, path)
+
+
+def load_checkpoint(path: Path, trainer: Trainer) -> None:
+    """Restore what :func:`save_checkpoint` wrote into a freshly built trainer of the same config."""
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    if state.get("format") != FORMAT_VERSION:
+        raise ValueError(f"{path}: checkpoint format {state.get('format')} != {FORMAT_VERSION}")
+    trainer.loss.load_state_dict(state["model"])
+    trainer.optim.load_state_dict(state["optimizer"])
+    trainer.lr = state["lr"]
+    for group in trainer.optim.param_groups:
+        group["lr"] = trainer.lr
+    trainer.curriculum.load_state_dict(state["reward_curriculum"])
+    levels = state["terrain_levels"]
+    if levels.shape == trainer.base_env.levels.shape:
+        trainer.base_env.levels.copy_(levels)
+    trainer.running_return.copy_(state["running_return"])
+    trainer.running_length.copy_(state["running_length"])
+    gens = _generators(trainer)
+    for k, s in state["generators"].items():
+        if k in gens:
+            gens[k].set_state(s)
+    trainer.iteration = state["iteration"]
+    trainer.frames = state["frames"]
+    trainer.wall = state["wall_s"]
+
+
+def load_policy_state(path: str | Path) -> tuple[dict, dict]:
+    """(model state_dict, config dict) of a checkpoint, for play / export / evaluation."""
+    state = torch.load(path, map_location="cpu", weights_only=False)
+    return state["model"], state["config"]

@@ -1,0 +1,144 @@
+"""Training configuration (frozen dataclasses) and presets for the recipes."""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from dwqpp.envs.commands import CommandCfg
+from dwqpp.envs.quadruped import QuadrupedCfg
+from dwqpp.envs.terrain import TerrainCfg
+from dwqpp.modules.actor_critic import ActorCriticCfg
+from dwqpp.modules.context import ContextCfg, cpu_context_cfg, dreamwaq_cfg
+from dwqpp.objectives.dreamwaqpp_loss import DreamWaQppLossCfg, dreamwaq_loss_cfg
+from dwqpp.objectives.reward_curriculum import RewardCurriculumCfg
+from dwqpp.transforms.delay import DelayCfg
+from dwqpp.transforms.history import HistoryCfg
+from dwqpp.transforms.memory import MemoryCfg
+from dwqpp.transforms.point_noise import PointNoiseCfg
+from dwqpp.transforms.proprio_noise import ProprioNoiseCfg
+from dwqpp.transforms.roll_drop import RollDropCfg
+from dwqpp.transforms.sensor_bias import SensorBiasCfg
+
+
+@dataclass(frozen=True, kw_only=True)
+class PPOCfg:
+    """PPO schedule (legged_gym / rsl_rl defaults, REFERENCE section 7); loss coefficients live in ``loss.ppo``."""
+
+    steps_per_env: int = 24          # T, rollout length per iteration
+    epochs: int = 5
+    minibatches: int = 4
+    lr: float = 1e-3
+    desired_kl: float = 0.01         # adaptive learning rate on the approximate KL; 0 keeps lr fixed
+    gamma: float = 0.99
+    lmbda: float = 0.95              # GAE lambda
+    max_grad_norm: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in ("steps_per_env", "epochs", "minibatches"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
+        if not (0.0 < self.lr <= 1.0):
+            raise ValueError(f"lr must be in (0, 1], got {self.lr}")
+        if not (0.0 <= self.desired_kl <= 1.0):
+            raise ValueError(f"desired_kl must be in [0, 1], got {self.desired_kl}")
+        if not (0.0 < self.gamma <= 1.0) or not (0.0 <= self.lmbda <= 1.0):
+            raise ValueError(f"gamma must be in (0, 1] and lmbda in [0, 1], got {self.gamma}, {self.lmbda}")
+        if self.max_grad_norm <= 0:
+            raise ValueError(f"max_grad_norm must be > 0, got {self.max_grad_norm}")
+
+
+@dataclass(frozen=True, kw_only=True)
+class ObsPipelineCfg:
+    """The paper's observation pipeline (DreamWaQ++ Sec. Hierarchical Exteroceptive Memory, Adversarial Obs.)."""
+
+    delay: DelayCfg = DelayCfg()
+    proprio_noise: ProprioNoiseCfg = ProprioNoiseCfg()
+    history: HistoryCfg = HistoryCfg()
+    sensor_bias: SensorBiasCfg = SensorBiasCfg()
+    point_noise: PointNoiseCfg = PointNoiseCfg()
+    memory: MemoryCfg = MemoryCfg(velocity_key="v_hat")     # Eq. 3 integrates the estimator's velocity
+    roll_drop: RollDropCfg = RollDropCfg()
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrainCfg:
+    """One training run. ``python recipes/dreamwaqpp.py --help`` lists every field."""
+
+    env: QuadrupedCfg = QuadrupedCfg(num_envs=512)
+    obs: ObsPipelineCfg = ObsPipelineCfg()
+    context: ContextCfg = field(default_factory=cpu_context_cfg)
+    actor_critic: ActorCriticCfg = ActorCriticCfg()
+    loss: DreamWaQppLossCfg = DreamWaQppLossCfg()
+    ppo: PPOCfg = PPOCfg()
+    reward_curriculum: RewardCurriculumCfg = RewardCurriculumCfg()
+    blind: bool = False              # DreamWaQ baseline: no exteroception at all
+    iterations: int = 1500           # PPO iterations (each = num_envs * steps_per_env frames)
+    seed: int = 0
+    out_dir: str = "runs/dreamwaqpp"
+    checkpoint_every: int = 25       # iterations between checkpoints (the last one is always written)
+    resume: bool = False             # continue from out_dir/checkpoint.pt
+    torch_threads: int = 1           # torch intra-op threads; physics uses its own native threads
+    max_minutes: float = 0.0         # stop (after a checkpoint) when the wall time exceeds this; 0 = no limit
+
+    def __post_init__(self) -> None:
+        if self.iterations < 1:
+            raise ValueError(f"iterations must be >= 1, got {self.iterations}")
+        if self.checkpoint_every < 1:
+            raise ValueError(f"checkpoint_every must be >= 1, got {self.checkpoint_every}")
+        if not (1 <= self.torch_threads <= 256):
+            raise ValueError(f"torch_threads must be in [1, 256], got {self.torch_threads}")
+        if self.max_minutes < 0:
+            raise ValueError(f"max_minutes must be >= 0, got {self.max_minutes}")
+        if self.blind == self.env.camera:
+            raise ValueError(f"blind={self.blind} needs env.camera={not self.blind}, got env.camera={self.env.camera}")
+        if self.context.history != self.obs.history.length:
+            raise ValueError(f"context.history ({self.context.history}) must equal obs.history.length "
+                             f"({self.obs.history.length})")
+        if not self.blind and self.context.memory_scans != self.obs.memory.num_scans:
+            raise ValueError(f"context.memory_scans ({self.context.memory_scans}) must equal obs.memory.num_scans "
+                             f"({self.obs.memory.num_scans})")
+        mb = self.env.num_envs * self.ppo.steps_per_env // self.ppo.minibatches
+        if mb < 2:
+            raise ValueError(f"a minibatch must hold >= 2 samples (num_envs * steps_per_env / minibatches = {mb})")
+
+    @property
+    def frames_per_iteration(self) -> int:
+        return self.env.num_envs * self.ppo.steps_per_env
+
+
+def cpu_preset() -> TrainCfg:
+    """The default: 512 robots on the full curriculum grid, sized for a 2-core CPU (README: learning curve)."""
+    return TrainCfg()
+
+
+def smoke_preset() -> TrainCfg:
+    """About a minute: few robots, a small terrain, a handful of iterations. For checking an install."""
+    terrain = TerrainCfg(num_levels=2, num_cols=4, tile_size=4.0, border_size=1.0, platform_size=1.0)
+    return dataclasses.replace(
+        TrainCfg(), env=QuadrupedCfg(num_envs=64, terrain=terrain), iterations=5, checkpoint_every=2,
+        out_dir="runs/smoke",
+    )
+
+
+def large_preset() -> TrainCfg:
+    """Paper-sized: 4,096 robots, full-width networks (paper widths); for a big machine or a GPU backend."""
+    return dataclasses.replace(
+        TrainCfg(), env=QuadrupedCfg(num_envs=4096), context=ContextCfg(), iterations=5000, torch_threads=8,
+        out_dir="runs/large",
+    )
+
+
+def flat_commands() -> CommandCfg:
+    """Forward-biased commands used by the evaluation protocol (vx in [0.3, 1.0] m/s)."""
+    return CommandCfg(lin_vel_x=(0.3, 1.0), lin_vel_y=(0.0, 0.0), yaw_rate=(0.0, 0.0), min_norm=0.0)
+
+
+def blind(cfg: TrainCfg) -> TrainCfg:
+    """The blind DreamWaQ variant of a config: no camera, CENet with the MLP backbone, no exteroceptive losses."""
+    ctx = dataclasses.replace(dreamwaq_cfg(), history=cfg.context.history)
+    return dataclasses.replace(cfg, blind=True, env=dataclasses.replace(cfg.env, camera=False), context=ctx,
+                               loss=dreamwaq_loss_cfg())
+
+
+PRESETS = {"cpu": cpu_preset, "smoke": smoke_preset, "large": large_preset}

@@ -1,0 +1,205 @@
+"""The PPO loop (DreamWaQ++ Eq. 1 + auxiliary objectives): collect -> GAE -> epochs of minibatch updates -> schedules.
+
+A run lives in ``cfg.out_dir``: ``checkpoint.pt`` (written atomically every ``checkpoint_every`` iterations and at
+the end), ``metrics.csv`` (one row per iteration), TorchRL CSV and TensorBoard logs. ``resume=True`` restores the
+iteration, the networks, the optimizer and its learning rate, beta, p_boot, the reward and terrain curricula and the
+random generators, so the schedules continue where they stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+from tensordict import TensorDictBase
+from torchrl.collectors import Collector
+from torchrl.objectives.value import GAE
+from torchrl.record.loggers import CSVLogger, TensorboardLogger
+from tqdm import tqdm
+
+from dwqpp.envs import layout
+from dwqpp.objectives.dreamwaqpp_loss import sum_losses
+from dwqpp.objectives.reward_curriculum import RewardCurriculum
+from dwqpp.training.build import make_agent, make_env
+from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
+from dwqpp.training.config import TrainCfg
+
+METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_return", "episode_length",
+           "track_err_xy", "terrain_level", "falls", "nonfinite_resets", "lr", "beta_p", "beta_e", "p_boot",
+           "loss_objective", "loss_critic", "loss_entropy", "loss_estimation", "loss_vae_p", "loss_vae_e",
+           "loss_contrastive", "loss_versatility", "recon_p", "recon_e", "kl_approx", "skipped_updates")
+
+
+class Trainer:
+    """Owns the env, the agent, the optimizer and the schedules of one run."""
+
+    def __init__(self, cfg: TrainCfg) -> None:
+        torch.set_num_threads(cfg.torch_threads)
+        self.cfg = cfg
+        self.out = Path(cfg.out_dir)
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.env = make_env(cfg, seed=cfg.seed)
+        self.agent = make_agent(cfg, seed=cfg.seed)
+        self.loss = self.agent.loss
+        self.gae = GAE(gamma=cfg.ppo.gamma, lmbda=cfg.ppo.lmbda, value_network=self.agent.critic, average_gae=False)
+        self.params = [p for p in self.loss.parameters() if p.requires_grad]
+        self.optim = torch.optim.Adam(self.params, lr=cfg.ppo.lr)
+        self.lr = cfg.ppo.lr
+        self.curriculum = RewardCurriculum(cfg.reward_curriculum)
+        self.iteration = 0
+        self.frames = 0
+        self.wall = 0.0
+        self.shuffle = torch.Generator().manual_seed(cfg.seed + 303)
+        self.running_return = torch.zeros(cfg.env.num_envs)
+        self.running_length = torch.zeros(cfg.env.num_envs)
+        if cfg.resume and (self.out / "checkpoint.pt").exists():
+            load_checkpoint(self.out / "checkpoint.pt", self)
+        self.base_env.set_reward_weights(self.curriculum.weights())
+        self._loggers = [CSVLogger("log", log_dir=str(self.out)), TensorboardLogger("tb", log_dir=str(self.out))]
+
+    @property
+    def base_env(self):  # noqa: ANN201  (QuadrupedEnv)
+        return self.env.base_env
+
+    # ------------------------------------------------------------------------------------------------ loop
+    def run(self, on_iteration: Callable[[dict[str, float]], None] | None = None) -> list[dict[str, float]]:
+        """Train until ``cfg.iterations`` (or ``cfg.max_minutes``); returns the metrics rows of this call."""
+        cfg = self.cfg
+        collector = Collector(self.env, self.agent.rollout_policy, frames_per_batch=cfg.frames_per_iteration,
+                              total_frames=-1)
+        rows: list[dict[str, float]] = []
+        bar = tqdm(total=cfg.iterations, initial=self.iteration, desc="train", unit="it", dynamic_ncols=True)
+        start = time.perf_counter() - self.wall
+        t_last = time.perf_counter()
+        try:
+            for batch in collector:
+                if self.iteration >= cfg.iterations:
+                    break
+                row = self._update(batch)
+                self.iteration += 1
+                self.frames += batch.numel()
+                now = time.perf_counter()
+                self.wall = now - start
+                row |= {"iteration": self.iteration, "frames": self.frames, "wall_s": self.wall,
+                        "fps": batch.numel() / max(now - t_last, 1e-9)}
+                t_last = now
+                rows.append(row)
+                self._log(row)
+                bar.update(1)
+                bar.set_postfix(rew=f"{row['reward_per_step']:.3f}", track=f"{row['track_err_xy']:.2f}",
+                                level=f"{row['terrain_level']:.2f}", fps=f"{row['fps']:.0f}")
+                if on_iteration is not None:
+                    on_iteration(row)
+                done = self.iteration >= cfg.iterations
+                out_of_time = cfg.max_minutes > 0 and self.wall > 60 * cfg.max_minutes
+                if done or out_of_time or self.iteration % cfg.checkpoint_every == 0:
+                    save_checkpoint(self.out / "checkpoint.pt", self)
+                if done or out_of_time:
+                    break
+        finally:
+            bar.close()
+            collector.shutdown()
+        return rows
+
+    # ------------------------------------------------------------------------------------------------ one update
+    def _update(self, batch: TensorDictBase) -> dict[str, float]:
+        cfg, ppo = self.cfg, self.cfg.ppo
+        stats = self._rollout_stats(batch)
+        with torch.no_grad():
+            self.gae(batch)                                                   # advantage, value_target [N, T, 1]
+        flat = batch.reshape(-1)
+        n = flat.numel()
+        mb = n // ppo.minibatches
+        sums: dict[str, float] = {}
+        count, skipped = 0, 0
+        for _ in range(ppo.epochs):
+            perm = torch.randperm(n, generator=self.shuffle)
+            for k in range(ppo.minibatches):
+                td = flat[perm[k * mb:(k + 1) * mb]]
+                out = self.loss(td)
+                total = sum_losses(out)
+                if not torch.isfinite(total):                                 # never step on a non-finite loss
+                    skipped += 1
+                    continue
+                self.optim.zero_grad(set_to_none=True)
+                total.backward()
+                torch.nn.utils.clip_grad_norm_(self.params, ppo.max_grad_norm)
+                self.optim.step()
+                kl = float(out.get("kl_approx", torch.tensor(0.0)))
+                self._adapt_lr(kl)
+                for key in METRICS:
+                    if key in out.keys():
+                        sums[key] = sums.get(key, 0.0) + float(out[key].detach())
+                count += 1
+        means = {k: v / max(count, 1) for k, v in sums.items()}
+        sched = self.loss.end_of_iteration(recon_p=means.get("recon_p"), recon_e=means.get("recon_e"),
+                                           returns=stats.pop("_returns"))
+        self.base_env.set_reward_weights(self.curriculum.step())
+        return stats | means | sched | {"lr": self.lr, "skipped_updates": skipped}
+
+    def _adapt_lr(self, kl: float) -> None:
+        """rsl_rl's KL-adaptive step size: lr / 1.5 above 2 x desired KL, x 1.5 below half of it."""
+        d = self.cfg.ppo.desired_kl
+        if d <= 0 or not math.isfinite(kl):
+            return
+        if kl > 2.0 * d:
+            self.lr = max(1e-5, self.lr / 1.5)
+        elif kl < 0.5 * d:
+            self.lr = min(1e-2, self.lr * 1.5)
+        for group in self.optim.param_groups:
+            group["lr"] = self.lr
+
+    def _rollout_stats(self, batch: TensorDictBase) -> dict:
+        """Per-iteration diagnostics from the rollout [N, T]; episode returns feed AdaBoot (Eq. 7)."""
+        nxt = batch["next"]
+        reward = nxt["reward"][..., 0]                                        # [N, T]
+        done = nxt["done"][..., 0]
+        finished, lengths = [], []
+        for t in range(reward.shape[1]):
+            self.running_return += reward[:, t]
+            self.running_length += 1
+            d = done[:, t]
+            if d.any():
+                finished.append(self.running_return[d].clone())
+                lengths.append(self.running_length[d].clone())
+                self.running_return[d] = 0.0
+                self.running_length[d] = 0.0
+        returns = torch.cat(finished) if finished else None
+        cmd = nxt[layout.COMMAND_KEY][..., :2]
+        vel = nxt[layout.BASE_LIN_VEL][..., :2]
+        falls = (nxt["terminated"][..., 0]).float().sum()
+        return {
+            "reward_per_step": float(reward.mean()),
+            "episode_return": float(returns.mean()) if returns is not None else float("nan"),
+            "episode_length": float(torch.cat(lengths).mean()) if lengths else float("nan"),
+            "track_err_xy": float((cmd - vel).norm(dim=-1).mean()),
+            "terrain_level": float(nxt["info", "terrain_level"].mean()),
+            "falls": float(falls),
+            "nonfinite_resets": float(nxt["info", "nonfinite_resets"][:, -1].sum()),
+            "_returns": returns,
+        }
+
+    # ------------------------------------------------------------------------------------------------ logging
+    def _log(self, row: dict[str, float]) -> None:
+        path = self.out / "metrics.csv"
+        new = not path.exists()
+        with path.open("a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=METRICS, extrasaction="ignore")
+            if new:
+                w.writeheader()
+            w.writerow({k: row.get(k, float("nan")) for k in METRICS})
+        for logger in self._loggers:
+            for k, v in row.items():
+                if isinstance(v, float | int) and math.isfinite(float(v)):
+                    logger.log_scalar(k, float(v), step=self.iteration)
+
+    def config_dict(self) -> dict:
+        return dataclasses.asdict(self.cfg)
+
+

@@ -1,0 +1,41 @@
+"""Train DreamWaQ++ on a simulated Go1 (env -> observation pipeline -> encoders -> losses -> collector -> PPO).
+
+    python recipes/dreamwaqpp.py                      # the CPU default (512 robots, curriculum terrain)
+    python recipes/dreamwaqpp.py --preset smoke       # about a minute
+    python recipes/dreamwaqpp.py --preset large       # paper-sized
+    python recipes/dreamwaqpp.py --resume             # continue runs/dreamwaqpp/checkpoint.pt
+    python recipes/dreamwaqpp.py --help               # every field, e.g. --env.num-envs 1024 --ppo.lr 3e-4
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import tyro
+
+from dwqpp.training.config import PRESETS, TrainCfg
+from dwqpp.training.trainer import Trainer
+
+
+def parse(argv: list[str], default: TrainCfg | None = None) -> TrainCfg:
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--preset", choices=sorted(PRESETS), default="cpu")
+    known, rest = pre.parse_known_args(argv)
+    base = default if default is not None else PRESETS[known.preset]()
+    return tyro.cli(TrainCfg, default=base, args=rest,
+                    description=__doc__ + f"\n(preset: {known.preset}; --preset {{{','.join(sorted(PRESETS))}}})")
+
+
+def main(cfg: TrainCfg) -> None:
+    trainer = Trainer(cfg)
+    rows = trainer.run()
+    if rows:
+        last = rows[-1]
+        print(f"iteration {int(last['iteration'])}, {int(last['frames'])} frames, {last['wall_s'] / 60:.1f} min: "
+              f"reward/step {last['reward_per_step']:.4f}, xy tracking error {last['track_err_xy']:.3f} m/s, "
+              f"terrain level {last['terrain_level']:.2f}; checkpoint {trainer.out / 'checkpoint.pt'}")
+
+
+if __name__ == "__main__":
+    main(parse(sys.argv[1:]))
