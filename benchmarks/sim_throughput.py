@@ -11,14 +11,12 @@ It also prints the physics cost per robot-substep on ONE thread for every terrai
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import time
 
 import mujoco
 import numpy as np
 import torch
 from mujoco import batch as mjbatch
-from tensordict import TensorDict
 
 from dwqpp.envs.quadruped import QuadrupedCfg, QuadrupedEnv
 from dwqpp.envs.terrain import TerrainCfg

@@ -23,7 +23,8 @@ def base_state(qpos: Tensor, qvel: Tensor) -> tuple[Tensor, Tensor, Tensor, Tens
     return v, qvel[..., 3:6], g, quat
 
 
-def proprio_obs(omega: Tensor, gravity: Tensor, command: Tensor, q_rel: Tensor, qd: Tensor, last_action: Tensor) -> Tensor:
+def proprio_obs(omega: Tensor, gravity: Tensor, command: Tensor, q_rel: Tensor, qd: Tensor,
+                last_action: Tensor) -> Tensor:
     """o^p = [omega, g, c, q - q_default, qd, a_{t-1}], scaled as in ``layout``. [..., 45]."""
     scale_c = torch.tensor(layout.COMMAND_SCALE)
     return torch.cat(

@@ -1,4 +1,4 @@
-"""A batched TorchRL env of a quadruped tracking velocity commands on procedural terrain (DreamWaQ++ Sec. Implementation).
+"""A batched TorchRL env of a quadruped tracking velocity commands on procedural terrain (DreamWaQ++ Sec. 4).
 
 N robots live in one MuJoCo world (the terrain grid) as N independent simulations stepped natively by a
 :class:`~dwqpp.envs.backend.SimBackend`. The env emits the observation keys of :mod:`dwqpp.envs.layout`; the paper's
@@ -86,7 +86,8 @@ class QuadrupedEnv(EnvBase):
         super().__init__(batch_size=torch.Size([cfg.num_envs]), device="cpu")
         self.cfg = cfg
         self._gen = torch.Generator().manual_seed(seed)
-        self.terrain = terrain if terrain is not None else generate_terrain(cfg.terrain, rng=np.random.default_rng(seed))
+        self.terrain = (terrain if terrain is not None
+                        else generate_terrain(cfg.terrain, rng=np.random.default_rng(seed)))
         slots = cfg.box_slots.slots if cfg.box_slots is not None else None
         model, index = build_scene(cfg.robot, self.terrain, cfg.physics, box_slots=slots)
         self.model, self.index = model, index
@@ -361,7 +362,8 @@ class QuadrupedEnv(EnvBase):
             "joint_acc": lambda: R.cost_joint_acc(qdd),
             "joint_power": lambda: R.cost_joint_power(tau, qd),
             "body_height": lambda: R.cost_body_height(base_h, cfg.robot.nominal_height),
-            "foot_clearance": lambda: R.cost_foot_clearance(foot_h, foot_vel[..., :2], cfg.rewards.foot_clearance_target),
+            "foot_clearance": lambda: R.cost_foot_clearance(foot_h, foot_vel[..., :2],
+                                                            cfg.rewards.foot_clearance_target),
             "action_rate": lambda: R.cost_action_rate(a, a1),
             "smoothness": lambda: R.cost_smoothness(a, a1, a2),
             "power_distribution": lambda: R.cost_power_distribution(tau, qd),

@@ -115,7 +115,8 @@ def build_scene(robot: RobotSpec, terrain: TerrainData, physics: PhysicsCfg,
     index = SceneIndex(
         joint_qpos=np.array([model.jnt_qposadr[jid(j)] for j in robot.joint_names]),
         joint_qvel=np.array([model.jnt_dofadr[jid(j)] for j in robot.joint_names]),
-        actuators=np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, prefix + a) for a in robot.actuator_names]),
+        actuators=np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, prefix + a)
+                            for a in robot.actuator_names]),
         trunk_body=trunk,
         foot_sites=np.array([mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, prefix + s) for s in robot.foot_sites]),
         robot_geoms=robot_geoms,

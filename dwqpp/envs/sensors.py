@@ -108,7 +108,8 @@ class HeightScanCfg:
 
     def __post_init__(self) -> None:
         if self.length_points < 1 or self.width_points < 1:
-            raise ValueError(f"length_points and width_points must be >= 1, got {self.length_points}, {self.width_points}")
+            raise ValueError(f"length_points and width_points must be >= 1, got {self.length_points}, "
+                             f"{self.width_points}")
         if not (0.0 < self.spacing <= 1.0):
             raise ValueError(f"spacing must be in (0, 1] m, got {self.spacing}")
 

@@ -63,9 +63,22 @@ def masked_mean_std(x: Tensor, mask: Tensor, eps: float = 1e-6) -> tuple[Tensor,
     return mean, (var + eps).sqrt()
 
 
-def confidence_filter(psi: Tensor, sigma: Tensor) -> Tensor:
-    """C(o) = psi^e(o) * (1 - tanh(sigma(o))) (DreamWaQ++ Eq. 4). psi [N, M, C], sigma [N, M, 1 or C] -> [N, M, C]."""
-    return psi * (1.0 - torch.tanh(sigma))
+def confidence_filter(psi: Tensor, sigma: Tensor, valid: Tensor | None = None) -> Tensor:
+    """C(o) = psi^e(o) * (1 - tanh(sigma(o))) (DreamWaQ++ Eq. 4), optionally times a validity factor.
+
+    Args:
+        psi: point features [N, M, C].
+        sigma: confidence scores [N, M, 1] (one per point) or [N, M, C].
+        valid: optional [N, M, 1] factor (1 valid, 0 invalid), folded into the narrow weight before the one
+            C-wide multiply (the broadcast multiplies dominate the PointNet's training cost).
+
+    Returns:
+        [N, M, C].
+    """
+    weight = 1.0 - torch.tanh(sigma)  # [N, M, 1 or C]
+    if valid is not None:
+        weight = weight * valid
+    return psi * weight
 
 
 class ConfidenceSigma(nn.Module):
@@ -115,7 +128,7 @@ class PointEncoder(nn.Module):
             raise ValueError(f"confidence must be one of {CONFIDENCE_KINDS}, got {confidence!r}")
         self.use_age, self.age_scale = use_age, age_scale
         in_dim = 4 if use_age else 3
-        self.psi = MLP(in_dim, widths[:-1], widths[-1], out_act=nn.ReLU())
+        self.psi = MLP(in_dim, widths[:-1], widths[-1], out_act=nn.ReLU(), act=nn.ReLU)
         self.sigma = ConfidenceSigma(widths[-1], in_dim) if confidence == "point" else None
         self.out_dim = widths[-1]
 
@@ -130,12 +143,13 @@ class PointEncoder(nn.Module):
         return torch.cat([x, a[..., None]], dim=-1)  # [N, M, 4]
 
     def point_features(self, points: Tensor, mask: Tensor, age: Tensor | None = None) -> Tensor:
-        """Confidence-filtered per-point features C(o) [N, M, C] >= 0 (Eq. 4, before pooling)."""
+        """Confidence-filtered per-point features C(o) [N, M, C] >= 0 (Eq. 4), 0 for invalid points."""
         x = self.inputs(points, mask, age)  # [N, M, 3 or 4]
         psi = self.psi(x)  # [N, M, C], >= 0
+        valid = mask[..., None].to(psi.dtype)  # [N, M, 1]
         if self.sigma is None:
-            return psi
-        return confidence_filter(psi, self.sigma(x, psi, mask))  # [N, M, C]
+            return psi * valid
+        return confidence_filter(psi, self.sigma(x, psi, mask), valid)  # [N, M, C]
 
     def forward(self, points: Tensor, mask: Tensor, age: Tensor | None = None) -> Tensor:
         """Encode a point cloud.
@@ -148,4 +162,5 @@ class PointEncoder(nn.Module):
         Returns:
             Pooled features [N, C]; 0 for a row with no valid point.
         """
-        return masked_max_pool(self.point_features(points, mask, age), mask, nonnegative=True)
+        # C(o) >= 0 and 0 at invalid points, so the plain max is the masked max-pool (masked_max_pool, nonnegative)
+        return self.point_features(points, mask, age).max(dim=1).values  # [N, C]

@@ -35,21 +35,21 @@ POLICY_OUT = ("loc", "scale", "v_hat", "z_p", "z_e", "z_pe", "mu_p", "sigma_p", 
 BLIND_OUT = ("loc", "scale", "v_hat", "z_p", "mu_p", "sigma_p", "o_next_hat", "eps_p")
 
 
-def make_env(cfg: TrainCfg, *, seed: int, terrain: TerrainData | None = None, extra: list | None = None) -> TransformedEnv:
+def make_env(cfg: TrainCfg, *, seed: int, terrain: TerrainData | None = None,
+             extra: list | None = None) -> TransformedEnv:
     """The quadruped env wrapped in the paper's observation pipeline (each transform seeded from ``seed``).
 
-    Order: delay (200 Hz) -> proprio noise -> history -> [sensor bias -> point noise -> (extra, e.g. a failure
-    mode) -> memory] -> Roll-Drop. ``extra`` transforms go right before the memory.
+    Order: delay (200 Hz) -> proprio noise -> Roll-Drop -> history; [extra (e.g. a failure mode) -> sensor bias ->
+    point noise -> memory]. Evaluation switches the randomisers off with ``transforms.base.set_evaluation``.
     """
     base = QuadrupedEnv(cfg.env, terrain=terrain, seed=seed)
     g = [torch.Generator().manual_seed(seed * 7919 + i + 1) for i in range(6)]
     o = cfg.obs
     chain = [ProprioDelay(o.delay, generator=g[0]), ProprioNoise(o.proprio_noise, generator=g[1]),
-             ProprioHistory(o.history)]
+             RollDrop(o.roll_drop, generator=g[4]), ProprioHistory(o.history)]
     if not cfg.blind:
-        chain += [SensorBias(o.sensor_bias, generator=g[2]), PointNoise(o.point_noise, generator=g[3]),
-                  *(extra or []), ExteroceptiveMemory(o.memory)]
-    chain.append(RollDrop(o.roll_drop, generator=g[4]))
+        chain += [*(extra or []), SensorBias(o.sensor_bias, generator=g[2]), PointNoise(o.point_noise, generator=g[3]),
+                  ExteroceptiveMemory(o.memory)]
     return TransformedEnv(base, Compose(*chain))
 
 
@@ -57,7 +57,8 @@ class RolloutNoise(TensorDictModuleBase):
     """Writes the latent noise (eps_p, eps_pe ~ N(0, I)) and the AdaBoot mask (~ Bernoulli(p_boot), Eq. 7) before
     the actor, so the PPO update can recompute the exact rollout policy. ``deterministic``: zeros and v_hat."""
 
-    def __init__(self, eps_p_dim: int, eps_pe_dim: int | None, p_boot: nn.Module, *, generator: torch.Generator) -> None:
+    def __init__(self, eps_p_dim: int, eps_pe_dim: int | None, p_boot: nn.Module, *,
+                 generator: torch.Generator) -> None:
         super().__init__()
         self.eps_p_dim, self.eps_pe_dim, self.p_boot, self.generator = eps_p_dim, eps_pe_dim, p_boot, generator
         self.in_keys = []

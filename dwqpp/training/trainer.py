@@ -11,7 +11,6 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
-
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -64,7 +63,7 @@ class Trainer:
         self._loggers = [CSVLogger("log", log_dir=str(self.out)), TensorboardLogger("tb", log_dir=str(self.out))]
 
     @property
-    def base_env(self):  # noqa: ANN201  (QuadrupedEnv)
+    def base_env(self):
         return self.env.base_env
 
     # ------------------------------------------------------------------------------------------------ loop
@@ -109,7 +108,7 @@ class Trainer:
 
     # ------------------------------------------------------------------------------------------------ one update
     def _update(self, batch: TensorDictBase) -> dict[str, float]:
-        cfg, ppo = self.cfg, self.cfg.ppo
+        ppo = self.cfg.ppo
         stats = self._rollout_stats(batch)
         with torch.no_grad():
             self.gae(batch)                                                   # advantage, value_target [N, T, 1]

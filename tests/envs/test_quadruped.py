@@ -165,3 +165,27 @@ def test_invalid_config_names_the_field(field: str, value: object) -> None:
 def test_invalid_nested_config_names_the_field() -> None:
     with pytest.raises(ValueError, match="friction"):
         RandomizationCfg(friction=(1.0, 0.5))
+
+
+def test_trunk_head_thigh_and_calf_contacts_register() -> None:
+    """The lean collision settings still see every body part that ends an episode or is counted in evaluation."""
+    flat = TerrainCfg(tile_types=("flat",), proportions=(1.0,), num_levels=1, num_cols=1, tile_size=4.0,
+                      border_size=1.0, platform_size=1.0)
+    env = QuadrupedEnv(QuadrupedCfg(num_envs=3, terrain=flat, camera=False, curriculum=False, nthread=1,
+                                    randomization=RandomizationCfg(enabled=False, push_vel=0.0)), seed=0)
+    env.reset()
+    qpos = env.sim.qpos().clone()
+    jq = env._jq
+    qpos[0, 2] = 0.04                                  # lying on the belly, legs spread out sideways
+    qpos[0, jq] = torch.tensor([0.8, 0.0, -0.9, -0.8, 0.0, -0.9] * 2)
+    qpos[1, 2] = 0.06                                  # kneeling: folded legs, thighs and calves on the ground
+    qpos[1, jq] = torch.tensor([0.0, 1.2, -2.7] * 4)
+    qpos[2, 2] = 0.04                                  # upside down
+    qpos[2, 3:7] = torch.tensor([0.0, 1.0, 0.0, 0.0])
+    env.sim.reset(torch.arange(3), qpos, torch.zeros(3, env.model.nv))
+    out = env._step(TensorDict({"action": torch.zeros(3, 12)}, batch_size=[3]))
+    sd = env.sim.sensordata()
+    assert (sd[0, env.index.sensor_trunk] > 0).any() and out["terminated"][0, 0]
+    assert (sd[1, env.index.sensor_calf] > 0).all() and (sd[1, env.index.sensor_thigh] > 0).all()
+    assert env.info["calf_collisions"][1] >= 2
+    assert (sd[2, env.index.sensor_trunk] > 0).any() and out["terminated"][2, 0]
