@@ -2,10 +2,12 @@
 
 1. Deployed path (encoders + actor, batch 1, one thread): eager and ``torch.jit.trace``, median of many runs.
 2. Training cost: forward + backward of a representative loss (PPO surrogate + value + estimation + both VAEs +
-   contrastive) for one PPO minibatch, DreamWaQ++ against blind DreamWaQ, paper widths and ``cpu_context_cfg``.
-3. PointNet sweep: points per scan P (K scans) x widths x confidence filter, forward + backward per minibatch.
-4. An estimate of the whole training iteration (rollout + update), DreamWaQ++ / blind, from the numbers above and
-   the rollout costs of REFERENCE section 6 (flags below); the target is <= 2.5x.
+   contrastive) for one PPO minibatch, DreamWaQ++ against blind DreamWaQ, paper widths and ``cpu_context_cfg``;
+   also with the PointNet features stored at rollout time (``extero_features``: the PointNet leaves the minibatch
+   loop and is trained once per iteration).
+3. Sweep: points per scan P (K scans) x PointNet widths, as estimated iteration ratios.
+4. The estimate of the whole training iteration (rollout + update), DreamWaQ++ / blind, from the numbers above
+   and the env costs of REFERENCE section 6 (flags below); the target is <= 2.5x.
 
 Timings are min and median over repeats; the machine is shared, so take the min as the cost and treat all figures
 as provisional. Run: ``python benchmarks/inference.py`` (``--quick`` for a short run).
@@ -33,7 +35,6 @@ from dwqpp.modules import (
     DreamWaQEncoder,
     DreamWaQppEncoder,
     HeightEncoder,
-    PointEncoder,
     PolicyModule,
     cpu_context_cfg,
     dreamwaq_cfg,
@@ -85,22 +86,31 @@ def make_nets(cfg: ContextCfg, ac: ActorCriticCfg, blind: bool) -> tuple[nn.Modu
     return PolicyModule(DreamWaQppEncoder(cfg), Actor(cfg.z_pe, ac)), critic, HeightEncoder(cfg.height_dim, cfg.z_pe)
 
 
-def train_step(policy: nn.Module, critic: Critic, h_enc: HeightEncoder | None, b: dict[str, Tensor]) -> None:
-    """Forward + backward of the summed losses of one PPO minibatch (representative, not the objectives code)."""
-    if h_enc is None:
-        out = policy(b["proprio"], b["proprio_history"], b["v_true"], b["boot_mask"])
-    else:
-        out = policy(
-            b["proprio"], b["proprio_history"], b["memory_points"], b["memory_mask"], b["v_true"], b["boot_mask"]
-        )
-    logp = torch.distributions.Normal(out.loc, out.scale).log_prob(b["action"]).sum(-1)
-    loss = -(logp * b["adv"]).mean() + critic(b["privileged"], b["height_scan"]).pow(2).mean()
-    loss = loss + (out.v_hat - b["v_true"]).pow(2).mean() + (out.o_next_hat - b["o_next"]).pow(2).mean()
-    loss = loss + kl(out.mu_p, out.sigma_p)
-    if h_enc is not None:
-        loss = loss + (out.h_hat - b["height_scan"]).pow(2).mean() + kl(out.mu_pe, out.sigma_pe)
-        loss = loss + (out.z_pe - h_enc(b["height_scan"])).pow(2).mean()
-    loss.backward()
+def train_step(
+    policy: nn.Module, critic: Critic, h_enc: HeightEncoder | None, b: dict[str, Tensor], chunk: int
+) -> None:
+    """Forward + backward of the summed losses of one PPO minibatch (representative, not the objectives code).
+
+    The minibatch is processed in sub-batches of ``chunk`` rows with gradient accumulation (same gradient as one
+    pass for mean losses; the activations then stay in cache). ``b["extero_features"]``, when present, stands for
+    PointNet features stored at rollout time (the PointNet is then skipped).
+    """
+    n = b["proprio"].shape[0]
+    for i in range(0, n, chunk):
+        c = {k: v[i : i + chunk] for k, v in b.items()}
+        if h_enc is None:
+            out = policy(c["proprio"], c["proprio_history"], c["v_true"], c["boot_mask"])
+        else:
+            out = policy(c["proprio"], c["proprio_history"], c["memory_points"], c["memory_mask"], c["v_true"],
+                         c["boot_mask"], extero_features=c.get("extero_features"))  # fmt: skip
+        logp = torch.distributions.Normal(out.loc, out.scale).log_prob(c["action"]).sum(-1)
+        loss = -(logp * c["adv"]).mean() + critic(c["privileged"], c["height_scan"]).pow(2).mean()
+        loss = loss + (out.v_hat - c["v_true"]).pow(2).mean() + (out.o_next_hat - c["o_next"]).pow(2).mean()
+        loss = loss + kl(out.mu_p, out.sigma_p)
+        if h_enc is not None:
+            loss = loss + (out.h_hat - c["height_scan"]).pow(2).mean() + kl(out.mu_pe, out.sigma_pe)
+            loss = loss + (out.z_pe - h_enc(c["height_scan"])).pow(2).mean()
+        (loss * (c["proprio"].shape[0] / n)).backward()
 
 
 def rollout_step(policy: nn.Module, b: dict[str, Tensor], blind: bool) -> None:
@@ -112,6 +122,41 @@ def rollout_step(policy: nn.Module, b: dict[str, Tensor], blind: bool) -> None:
             policy(
                 b["proprio"], b["proprio_history"], b["memory_points"], b["memory_mask"], b["v_true"], b["boot_mask"]
             )
+
+
+def measure(
+    cfg: ContextCfg, blind: bool, points: int, args: argparse.Namespace, gen: torch.Generator, one_chunk: bool = False
+) -> dict[str, float]:
+    """fwd+bwd per minibatch (end-to-end and, DreamWaQ++, with stored PointNet features), rollout inference [ms].
+
+    ``one_chunk``: time one sub-batch of ``args.chunk`` rows and multiply by batch / chunk (the chunked minibatch is
+    that many identical sub-steps), to keep the sweep short.
+    """
+    ac = ActorCriticCfg(actor_hidden=args.ac_hidden, critic_hidden=args.ac_hidden)
+    policy, critic, h_enc = make_nets(cfg, ac, blind)
+    n = args.chunk if one_chunk else args.batch
+    b, br = inputs(n, cfg, points, gen), inputs(args.envs, cfg, points, gen)
+    out = {"fb": timeit(lambda: train_step(policy, critic, h_enc, b, args.chunk), args.repeats, warmup=1)}
+    if not blind:
+        with torch.no_grad():
+            feats = policy.encoder.encode_memory(b["memory_points"], b["memory_mask"])  # [N, F]
+        bs = {**b, "extero_features": feats}
+        out["fb_stored"] = timeit(lambda: train_step(policy, critic, h_enc, bs, args.chunk), args.repeats, warmup=1)
+    scale = args.batch / n
+    out = {k: (v[0] * scale, v[1] * scale) for k, v in out.items()}
+    out["ro"] = timeit(lambda: rollout_step(policy, br, blind), args.repeats, warmup=1)
+    return {k: v[0] for k, v in out.items()} | {k + "_median": v[1] for k, v in out.items()}
+
+
+def iteration_s(m: dict[str, float], args: argparse.Namespace, blind: bool, stored: bool = False) -> float:
+    """Estimated training iteration [s]: rollout (env + scans + networks) + the PPO update.
+
+    ``stored``: the minibatches reuse the PointNet features stored at rollout time, and one extra end-to-end
+    minibatch per iteration trains the PointNet (auxiliary losses + PPO).
+    """
+    rollout = args.steps * (args.env_ms + m["ro"] + (0.0 if blind else args.scan_ms))
+    update = args.minibatches * m["fb_stored"] + m["fb"] if stored else args.minibatches * m["fb"]
+    return (rollout + update) / 1e3
 
 
 def deployed_latency(args: argparse.Namespace, gen: torch.Generator) -> None:
@@ -140,13 +185,12 @@ def deployed_latency(args: argparse.Namespace, gen: torch.Generator) -> None:
         print(f"{name:32s} K*P={kp:4d}  eager {eager:6.3f}  trace {jit:6.3f}")
 
 
-def training_cost(args: argparse.Namespace, gen: torch.Generator) -> dict[str, tuple[float, float]]:
-    """Section 2: PPO-minibatch forward + backward and rollout inference, DreamWaQ++ vs blind."""
+def training_cost(args: argparse.Namespace, gen: torch.Generator) -> dict[str, float]:
+    """Sections 2 and 4: one PPO minibatch, DreamWaQ++ against blind DreamWaQ, and the iteration estimate."""
     torch.set_num_threads(args.threads)
-    n, pts = args.batch, args.points_per_scan * args.scans
-    print(f"\n== 2. one PPO minibatch, N={n}, K*P={pts}, {args.threads} threads: forward+backward, "
-          f"and rollout inference at N={args.envs} [ms, min / median] ==")  # fmt: skip
-    ac = ActorCriticCfg(actor_hidden=args.ac_hidden, critic_hidden=args.ac_hidden)
+    pts = args.points_per_scan * args.scans
+    print(f"\n== 2. one PPO minibatch N={args.batch} (sub-batches of {args.chunk}), K*P={pts}, {args.threads} "
+          f"threads, actor/critic {args.ac_hidden}: fwd+bwd [ms, min/median]; rollout at N={args.envs} ==")  # fmt: skip
     rows = [
         ("DreamWaQ blind (MLP CENet)", dreamwaq_cfg(), True),
         ("DreamWaQ++ cpu_context_cfg", cpu_context_cfg(), False),
@@ -156,55 +200,38 @@ def training_cost(args: argparse.Namespace, gen: torch.Generator) -> dict[str, t
         rows.append(("DreamWaQ++ paper widths", ContextCfg(), False))
     res = {}
     for name, cfg, blind in rows:
-        policy, critic, h_enc = make_nets(cfg, ac, blind)
-        b, br = inputs(n, cfg, pts, gen), inputs(args.envs, cfg, pts, gen)
-        fb = timeit(lambda p=policy, c=critic, h=h_enc, b=b: train_step(p, c, h, b), args.repeats, warmup=1)
-        ro = timeit(lambda p=policy, b=br, bl=blind: rollout_step(p, b, bl), args.repeats, warmup=1)
-        res[name] = (fb[0], ro[0])
-        print(f"{name:38s} fwd+bwd {fb[0]:7.1f} / {fb[1]:7.1f}   rollout {ro[0]:6.1f} / {ro[1]:6.1f}")
-    blind_fb, blind_ro = res[rows[0][0]]
-    print("\n== 4. estimated iteration (REFERENCE section 6 rollout costs; networks from the min above) ==")
-    print(f"   {args.steps} steps x ({args.env_ms} ms env + network) + scans {args.scan_ms} ms/step (DreamWaQ++ only)"
-          f" + {args.minibatches} minibatches x fwd+bwd")  # fmt: skip
-    t_blind = args.steps * (args.env_ms + blind_ro) + args.minibatches * blind_fb
-    for name, (fb, ro) in res.items():
-        t = args.steps * (args.env_ms + ro) + args.minibatches * fb
-        if name != rows[0][0]:
-            t += args.steps * args.scan_ms
-        print(f"{name:38s} {t / 1e3:6.2f} s  ({t / t_blind:4.2f}x blind)")
-    return res
+        m = res[name] = measure(cfg, blind, pts, args, gen)
+        stored = "" if blind else f"   stored z^e feats {m['fb_stored']:6.1f} / {m['fb_stored_median']:6.1f}"
+        print(f"{name:38s} fwd+bwd {m['fb']:7.1f} / {m['fb_median']:7.1f}   rollout {m['ro']:6.1f}{stored}", flush=True)
+    blind_name = rows[0][0]
+    t_blind = iteration_s(res[blind_name], args, blind=True)
+    print(f"\n== 4. estimated iteration: {args.steps} steps x ({args.env_ms} ms env [+ {args.scan_ms} ms scans] + "
+          f"networks) + {args.minibatches} minibatches (REFERENCE section 6 env costs) ==")  # fmt: skip
+    print(f"{blind_name:38s} {t_blind:6.2f} s")
+    for name, m in res.items():
+        if name != blind_name:
+            t, ts = iteration_s(m, args, False), iteration_s(m, args, False, stored=True)
+            print(f"{name:38s} end-to-end {t:6.2f} s ({t / t_blind:4.2f}x)   stored z^e feats {ts:6.2f} s "
+                  f"({ts / t_blind:4.2f}x)")  # fmt: skip
+    return res[blind_name]
 
 
-def pointnet_sweep(args: argparse.Namespace, gen: torch.Generator) -> None:
-    """Section 3: PointNet forward + backward per minibatch over P, widths and filter; measured at a sub-batch."""
+def pointnet_sweep(args: argparse.Namespace, gen: torch.Generator, blind: dict[str, float]) -> None:
+    """Section 3: the DreamWaQ++ stack (cpu_context_cfg mixers) over P and PointNet widths, as iteration ratios."""
     torch.set_num_threads(args.threads)
-    sub = args.sweep_batch
-    scale = args.batch / sub
-    print(f"\n== 3. PointNet forward+backward, K={args.scans}, per {args.batch}-minibatch [ms, min, measured at "
-          f"N={sub} x {scale:g}]; 'bf16' = torch.autocast(bfloat16) ==")  # fmt: skip
-    ps = (32, 64) if args.quick else (32, 48, 64, 96, 192)
-    widths = ((16, 32), (32, 64)) if args.quick else ((16, 32), (32, 64), (64, 128))
-    print(f"{'widths':10s} {'filter':8s} " + " ".join(f"P={p:<4d}fp32 bf16 " for p in ps))
+    t_blind = iteration_s(blind, args, blind=True)
+    print(f"\n== 3. sweep, K={args.scans}, cpu_context_cfg mixers: fwd+bwd per minibatch [ms] (one sub-batch of "
+          f"{args.chunk} x {args.batch // args.chunk}); iteration / blind: end-to-end, stored z^e ==")  # fmt: skip
+    ps = (16, 32, 64) if args.quick else (16, 32, 48, 64, 96, 192)
+    widths = ((16, 32), (32, 64)) if args.quick else ((8, 16), (16, 32), (32, 64), (64, 128))  # 3-a-b
+    print(f"{'widths':10s} " + " ".join(f"{f'P={p}':>22s}" for p in ps))
     for w in widths:
-        for conf in ("none", "point"):
-            enc = PointEncoder(w, conf)
-            cells = []
-            for p in ps:
-                pts = torch.randn(sub, args.scans * p, 3, generator=gen)
-                mask = torch.rand(sub, args.scans * p, generator=gen) > 0.1
-
-                def fp32(enc: PointEncoder = enc, pts: Tensor = pts, mask: Tensor = mask) -> None:
-                    enc(pts, mask).sum().backward()
-
-                def bf16(enc: PointEncoder = enc, pts: Tensor = pts, mask: Tensor = mask) -> None:
-                    with torch.autocast("cpu", dtype=torch.bfloat16):
-                        out = enc(pts, mask)
-                    out.float().sum().backward()
-
-                t32 = timeit(fp32, args.repeats, warmup=1)[0] * scale
-                t16 = timeit(bf16, args.repeats, warmup=1)[0] * scale
-                cells.append(f"{t32:8.0f} {t16:5.0f} ")
-            print(f"{w!s:10s} {conf:8s} " + " ".join(cells), flush=True)
+        cells = []
+        for p in ps:
+            m = measure(replace(cpu_context_cfg(), point_widths=w), False, args.scans * p, args, gen, one_chunk=True)
+            r, rs = iteration_s(m, args, False) / t_blind, iteration_s(m, args, False, stored=True) / t_blind
+            cells.append(f"{m['fb']:7.0f} {r:5.2f}x {rs:5.2f}x")
+        print(f"{w!s:10s} " + " ".join(f"{c:>22s}" for c in cells), flush=True)
 
 
 def main() -> None:
@@ -216,7 +243,7 @@ def main() -> None:
     ap.add_argument("--points-per-scan", type=int, default=32, help="P for sections 1-2")
     ap.add_argument("--scans", type=int, default=5, help="K, scans in the memory")
     ap.add_argument("--batch", type=int, default=6144, help="PPO minibatch")
-    ap.add_argument("--sweep-batch", type=int, default=1024, help="sub-batch the sweep is measured at")
+    ap.add_argument("--chunk", type=int, default=1024, help="sub-batch of the minibatch (gradient accumulation)")
     ap.add_argument("--envs", type=int, default=1024, help="robots per rollout step")
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--ac-hidden", type=int, nargs="+", default=[512, 256, 128], help="actor/critic widths")
@@ -233,10 +260,10 @@ def main() -> None:
     torch.manual_seed(0)
     if 1 in args.sections:
         deployed_latency(args, gen)
-    if 2 in args.sections:
-        training_cost(args, gen)
-    if 3 in args.sections:
-        pointnet_sweep(args, gen)
+    if 2 in args.sections or 3 in args.sections:
+        blind = training_cost(args, gen)
+        if 3 in args.sections:
+            pointnet_sweep(args, gen, blind)
 
 
 if __name__ == "__main__":

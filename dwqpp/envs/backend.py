@@ -44,7 +44,12 @@ class SimBackend(Protocol):
 
     def site_pos(self) -> Tensor: ...
 
+    def body_pos(self) -> Tensor:
+        return torch.from_numpy(self._xpos).to(torch.float32)              # [N, nbody, 3]
+
     def site_mat(self, site: int) -> Tensor: ...
+
+    def body_pos(self) -> Tensor: ...
 
     def sensordata(self) -> Tensor: ...
 
@@ -82,6 +87,7 @@ class MujocoBatchBackend:
         self._time = b.bind("time")
         self._site_xpos = b.bind("site_xpos")
         self._site_xmat = b.bind("site_xmat")
+        self._xpos = b.bind("xpos")
         self._sensordata = b.bind("sensordata")
         self._act_force = b.bind("actuator_force")
         self._expected_time = np.zeros(num_envs)
@@ -167,6 +173,9 @@ class MujocoBatchBackend:
 
     def site_pos(self) -> Tensor:
         return torch.from_numpy(self._site_xpos).to(torch.float32)         # [N, nsite, 3]
+
+    def body_pos(self) -> Tensor:
+        return torch.from_numpy(self._xpos).to(torch.float32)              # [N, nbody, 3]
 
     def site_mat(self, site: int) -> Tensor:
         return torch.from_numpy(self._site_xmat[:, site]).to(torch.float32).reshape(-1, 3, 3)

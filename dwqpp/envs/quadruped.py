@@ -50,6 +50,9 @@ class QuadrupedCfg:
     max_tilt: float = 1.0                 # terminate when the body tilts more than this [rad]
     curriculum: bool = True               # game-style terrain curriculum
     max_init_level: int = 0               # robots start on levels [0, max_init_level]
+    spawn_xy: float = 0.5                 # spawn offset ~ U(-s, s) around the tile centre, per axis [m]
+    spawn_yaw: float = float(np.pi)       # spawn heading ~ U(-s, s) [rad] (evaluation: 0, facing +x)
+    spawn_line: float = 0.0               # evaluation: robot i spawns at y offset linspace(-l, l, N)[i] [m]
     nthread: int = 0                      # native physics threads (0 = all cores)
     box_slots: BoxSlotCfg | None = BoxSlotCfg()   # per-robot terrain boxes (None: every box in every simulation)
 
@@ -62,6 +65,9 @@ class QuadrupedCfg:
             raise ValueError(f"max_tilt must be in [0.1, pi] rad, got {self.max_tilt}")
         if not (0 <= self.max_init_level < self.terrain.num_levels):
             raise ValueError(f"max_init_level must be in [0, {self.terrain.num_levels - 1}], got {self.max_init_level}")
+        if not (0.0 <= self.spawn_xy <= 10.0) or not (0.0 <= self.spawn_yaw <= np.pi):
+            raise ValueError(f"spawn_xy must be in [0, 10] m and spawn_yaw in [0, pi] rad, got {self.spawn_xy}, "
+                             f"{self.spawn_yaw}")
         if self.nthread < 0:
             raise ValueError(f"nthread must be >= 0, got {self.nthread}")
 
@@ -213,8 +219,10 @@ class QuadrupedEnv(EnvBase):
             self.levels[ids] = update_levels(self.levels[ids], dist, cmd_dist, self.terrain.tile_size,
                                              self.terrain.tile_origins.shape[0], generator=g)
         origin = self._tile_origins[self.levels[ids], self.cols[ids]]                      # [n, 3]
-        xy = origin[:, :2] + (torch.rand(n, 2, generator=g) - 0.5)                          # +-0.5 m
-        yaw = (torch.rand(n, generator=g) * 2 - 1) * np.pi
+        xy = origin[:, :2] + (torch.rand(n, 2, generator=g) * 2 - 1) * cfg.spawn_xy
+        if cfg.spawn_line > 0 and self._N > 1:
+            xy[:, 1] += (ids.float() / (self._N - 1) * 2 - 1) * cfg.spawn_line
+        yaw = (torch.rand(n, generator=g) * 2 - 1) * cfg.spawn_yaw
         new_qpos = torch.zeros(n, qpos.shape[1])
         new_qpos[:, :2] = xy
         new_qpos[:, 2] = self.terrain_height(xy) + cfg.robot.spawn_height

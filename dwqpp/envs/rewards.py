@@ -113,7 +113,8 @@ class RewardCfg:
     style_action_rate: float = -1.5e-5
     style_smoothness: float = -1.5e-5
     foot_clearance_target: float = 0.12          # p^des_z [m]
-    only_positive: bool = False                  # clip the total at 0 (legged_gym option)
+    only_positive: bool = True                   # clip the total at 0 (legged_gym default): with negative totals
+                                                 # and terminations, falling early would pay
 
     def __post_init__(self) -> None:
         positive = ("lin_vel_tracking", "ang_vel_tracking")

@@ -70,12 +70,11 @@ class ContextCfg:
         for name in ("proprio_mlp_hidden", "decoder_hidden", "point_widths", "height_decoder_hidden",
                      "height_encoder_hidden"):  # fmt: skip
             widths = getattr(self, name)
-            if (
-                not isinstance(widths, tuple)
-                or (name != "decoder_hidden" and len(widths) == 0)
-                or min(widths, default=1) < 1
-            ):
+            if not isinstance(widths, tuple) or any(w < 1 for w in widths):
                 raise ValueError(f"{name} must be a tuple of widths >= 1, got {widths!r}")
+        for name in ("proprio_mlp_hidden", "point_widths"):
+            if len(getattr(self, name)) == 0:
+                raise ValueError(f"{name} must name at least one layer, got ()")
         if self.variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
         if self.proprio_backbone not in ("mixer", "mlp"):
@@ -128,6 +127,7 @@ class ContextOutput(NamedTuple):
     h_hat: Tensor | None  # [N, 187]
     eps_p: Tensor | None = None  # [N, 32] noise used for z^p (zeros when deterministic)
     eps_pe: Tensor | None = None  # [N, eps_pe_dim] noise used for z^pe
+    extero_features: Tensor | None = None  # [N, F] pooled PointNet (or LSTM) features, before the z^e head
 
 
 def _proprio_encoder(cfg: ContextCfg) -> ProprioEncoder:
@@ -167,7 +167,7 @@ class DreamWaQppEncoder(nn.Module):
                                           cfg.mixer_layers, cfg.sigma_min, cfg.sigma_max)  # fmt: skip
         self.height_decoder = HeightDecoder(cfg.z_pe, cfg.height_dim, cfg.height_decoder_hidden)
 
-    def extero_features(self, points: Tensor, mask: Tensor, age: Tensor | None) -> Tensor:
+    def encode_memory(self, points: Tensor, mask: Tensor, age: Tensor | None = None) -> Tensor:
         """Memory o^{e,K}_t [N, K*P, 3] -> pooled (or LSTM) features [N, F], per ``cfg.variant``."""
         if self.implicit is not None:
             return self.implicit(points, mask, age)
@@ -185,6 +185,7 @@ class DreamWaQppEncoder(nn.Module):
         eps_pe: Tensor | None = None,
         deterministic: bool = False,
         generator: torch.Generator | None = None,
+        extero_features: Tensor | None = None,
     ) -> ContextOutput:
         """Encode proprioception and the exteroceptive memory.
 
@@ -197,12 +198,17 @@ class DreamWaQppEncoder(nn.Module):
             eps_pe: noise for z^pe, [N, cfg.eps_pe_dim]; drawn when ``None``.
             deterministic: latents = means (deployment).
             generator: RNG for the noise drawn here.
+            extero_features: pooled features [N, F] computed earlier (e.g. stored at rollout time, see
+                ``benchmarks/inference.py``); when given, the PointNet is skipped and the memory is not read,
+                so no gradient reaches the PointNet from this call.
 
         Returns:
             :class:`ContextOutput` with every field set.
         """
         p = self.proprio(proprio_history, eps_p, deterministic, generator)
-        feat = self.extero_features(memory_points, memory_mask, memory_age)  # [N, F]
+        feat = extero_features
+        if feat is None:
+            feat = self.encode_memory(memory_points, memory_mask, memory_age)  # [N, F]
         if eps_pe is None or deterministic:
             eps_pe = sample_eps(feat, self.cfg.eps_pe_dim, deterministic, generator)  # [N, eps_pe_dim]
         if self.fusion is None:  # "no_fusion": z^pe = z^p ++ z^e
@@ -213,7 +219,7 @@ class DreamWaQppEncoder(nn.Module):
             z_pe, mu_pe, sigma_pe = self.fusion(p.z, z_e, eps=eps_pe, deterministic=deterministic)  # [N, z_pe] x 3
         h_hat = self.height_decoder(z_pe)  # [N, G]
         return ContextOutput(
-            p.z, p.mu, p.sigma, p.v_hat, p.o_next_hat, z_e, z_pe, mu_pe, sigma_pe, h_hat, p.eps, eps_pe
+            p.z, p.mu, p.sigma, p.v_hat, p.o_next_hat, z_e, z_pe, mu_pe, sigma_pe, h_hat, p.eps, eps_pe, feat
         )
 
 

@@ -20,9 +20,12 @@ points"; it does not say whether the mask is per point or per feature):
 - ``"none"``: plain PointNet max-pooling (ablation / test baseline).
   The statistics are masked and symmetric: the output stays invariant to point order and to masked padding.
   The score starts at softplus(-3) (mask ~0.95): the layer starts close to plain max-pooling.
-- psi^e ends with a ReLU, so features are >= 0 and a mask in (0, 1] can only lower a point's vote in the max (with
-  signed features a mask near 0 would *raise* negative ones). The max-pool then multiplies by the validity mask
-  (0 for invalid points, exact for features >= 0) instead of boolean indexing: ONNX-exportable, all-invalid rows 0.
+- psi^e has ELU hidden layers and a ReLU output, so features are >= 0 and a mask in (0, 1] can only lower a
+  point's vote in the max (with signed features a mask near 0 would *raise* negative ones). The validity (0 for
+  invalid points) is folded into the mask, so the plain max over points is the masked max-pool (exact for features
+  >= 0; no boolean indexing: ONNX-exportable; all-invalid rows give 0). ELU rather than ReLU hidden layers is
+  measured: on the outlier task (300 steps, seeds 0-2) ELU gives 0.8-1.0 cm with the filter against 3.5-4.2 cm
+  without; with ReLU hidden layers 1.3-2.0 against 1.7-2.3 cm.
 - Invalid points are replaced by 0 before the MLP (garbage, inf or NaN never reach a value or a gradient) and are
   excluded from the statistics.
 - Optional per-point age (control steps since the scan, times ``age_scale``) as a 4th input feature, off by default:
@@ -128,7 +131,7 @@ class PointEncoder(nn.Module):
             raise ValueError(f"confidence must be one of {CONFIDENCE_KINDS}, got {confidence!r}")
         self.use_age, self.age_scale = use_age, age_scale
         in_dim = 4 if use_age else 3
-        self.psi = MLP(in_dim, widths[:-1], widths[-1], out_act=nn.ReLU(), act=nn.ReLU)
+        self.psi = MLP(in_dim, widths[:-1], widths[-1], out_act=nn.ReLU())
         self.sigma = ConfidenceSigma(widths[-1], in_dim) if confidence == "point" else None
         self.out_dim = widths[-1]
 

@@ -39,6 +39,7 @@ class PolicyOutput(NamedTuple):
     h_hat: Tensor  # [N, 187]
     eps_p: Tensor  # [N, 32] noise used: store it in the rollout, pass it back in the update
     eps_pe: Tensor  # [N, eps_pe_dim]
+    extero_features: Tensor  # [N, F] pooled PointNet features (storable, see DreamWaQppEncoder.forward)
 
 
 class PolicyModule(nn.Module):
@@ -68,6 +69,7 @@ class PolicyModule(nn.Module):
         memory_age: Tensor | None = None,
         deterministic: bool = False,
         generator: torch.Generator | None = None,
+        extero_features: Tensor | None = None,
     ) -> PolicyOutput:
         """Act.
 
@@ -83,17 +85,19 @@ class PolicyModule(nn.Module):
             memory_age: [N, K*P] per-point age, if the encoder uses it.
             deterministic: latents = means.
             generator: RNG for drawn noise.
+            extero_features: stored pooled PointNet features [N, F]; skips the PointNet (see the encoder).
 
         Returns:
-            :class:`PolicyOutput`.
+            :class:`PolicyOutput` (a TensorDictModule's ``out_keys`` must name all ``PolicyOutput._fields``).
         """
         c = self.encoder(
-            proprio_history, memory_points, memory_mask, memory_age, eps_p, eps_pe, deterministic, generator
-        )
+            proprio_history, memory_points, memory_mask, memory_age, eps_p, eps_pe, deterministic, generator,
+            extero_features,
+        )  # fmt: skip
         v = bootstrap_velocity(c.v_hat, v_true, boot_mask)  # [N, 3]
         loc = self.actor(proprio, v, c.z_pe)  # [N, 12]
         return PolicyOutput(loc, self.actor.scale(loc), c.v_hat, c.z_p, c.z_e, c.z_pe, c.mu_p, c.sigma_p, c.mu_pe,
-                            c.sigma_pe, c.o_next_hat, c.h_hat, c.eps_p, c.eps_pe)  # fmt: skip
+                            c.sigma_pe, c.o_next_hat, c.h_hat, c.eps_p, c.eps_pe, c.extero_features)  # fmt: skip
 
 
 class BlindPolicyOutput(NamedTuple):

@@ -73,6 +73,15 @@ def dreamwaq_loss_cfg() -> DreamWaQppLossCfg:
     return dataclasses.replace(DreamWaQppLossCfg(), vae_e=None, contrastive=None, versatility=None)
 
 
+def gaussian_policy_kl(mu0: Tensor, sigma0: Tensor, mu1: Tensor, sigma1: Tensor) -> Tensor:
+    """Mean over the batch of KL(N(mu0, sigma0) || N(mu1, sigma1)) summed over action dims (rsl_rl's adaptive-lr KL).
+
+    [N, A] x4 -> 0-d. Exact for diagonal Gaussians, unlike the log-ratio estimate of ClipPPOLoss' ``kl_approx``.
+    """
+    kl = torch.log(sigma1 / sigma0) + (sigma0.pow(2) + (mu0 - mu1).pow(2)) / (2.0 * sigma1.pow(2)) - 0.5
+    return kl.sum(-1).mean()
+
+
 def sum_losses(td_out: TensorDictBase) -> Tensor:
     """Σ of the ``loss_*`` entries of a loss output (the scalar to back-propagate)."""
     terms = [v for k, v in td_out.items() if isinstance(k, str) and k.startswith("loss_")]
@@ -178,6 +187,10 @@ class DreamWaQppLoss(LossModule):
         for term in self.aux_losses:
             td_out.update(term(aux_td))
         td_out.set("p_boot", self.adaboot.p_boot.detach().clone())
+        live = captured[0]
+        if "loc" in live.keys() and "scale" in live.keys() and "loc" in tensordict.keys():
+            td_out.set("kl_gauss", gaussian_policy_kl(tensordict["loc"], tensordict["scale"], live["loc"].detach(),
+                                                      live["scale"].detach()))
         return td_out
 
     @torch.no_grad()

@@ -58,8 +58,9 @@ class RolloutNoise(TensorDictModuleBase):
     the actor, so the PPO update can recompute the exact rollout policy. ``deterministic``: zeros and v_hat."""
 
     def __init__(self, eps_p_dim: int, eps_pe_dim: int | None, p_boot: nn.Module, *,
-                 generator: torch.Generator) -> None:
+                 generator: torch.Generator, scale: float = 1.0) -> None:
         super().__init__()
+        self.scale = scale                      # 1: z ~ N(mu, sigma) as the paper; 0: the policy reads z = mu
         self.eps_p_dim, self.eps_pe_dim, self.p_boot, self.generator = eps_p_dim, eps_pe_dim, p_boot, generator
         self.in_keys = []
         self.out_keys = ["eps_p", "boot_mask"] + (["eps_pe"] if eps_pe_dim else [])
@@ -73,9 +74,9 @@ class RolloutNoise(TensorDictModuleBase):
             if self.eps_pe_dim:
                 td.set("eps_pe", torch.zeros(n, self.eps_pe_dim))
             return td
-        td.set("eps_p", torch.randn(n, self.eps_p_dim, generator=self.generator))
+        td.set("eps_p", self.scale * torch.randn(n, self.eps_p_dim, generator=self.generator))
         if self.eps_pe_dim:
-            td.set("eps_pe", torch.randn(n, self.eps_pe_dim, generator=self.generator))
+            td.set("eps_pe", self.scale * torch.randn(n, self.eps_pe_dim, generator=self.generator))
         p = float(self.p_boot.p_boot)                                                     # AdaBoot buffer
         td.set("boot_mask", torch.rand(n, 1, generator=self.generator) < p)
         return td
@@ -130,6 +131,7 @@ def make_agent(cfg: TrainCfg, *, seed: int) -> Agent:
     loss = DreamWaQppLoss(actor, critic, cfg.loss, height_encoder=None if cfg.blind else height_encoder,
                           proprio_decoder=encoder.proprio.decoder, height_decoder=height_decoder,
                           generator=torch.Generator().manual_seed(seed + 101))
-    noise = RolloutNoise(ctx.z_p, eps_pe, loss.adaboot, generator=torch.Generator().manual_seed(seed + 202))
+    noise = RolloutNoise(ctx.z_p, eps_pe, loss.adaboot, generator=torch.Generator().manual_seed(seed + 202),
+                         scale=cfg.latent_noise)
     return Agent(actor=actor, rollout_policy=TensorDictSequential(noise, actor), noise=noise, critic=critic,
                  loss=loss, encoder=encoder, policy_module=policy)

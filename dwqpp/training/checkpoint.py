@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING
 import torch
 
 if TYPE_CHECKING:
+    from dwqpp.training.config import TrainCfg
     from dwqpp.training.trainer import Trainer
 
 FORMAT_VERSION = 1
@@ -43,7 +44,8 @@ def save_checkpoint(path: Path, trainer: Trainer) -> None:
         "running_return": trainer.running_return.clone(),
         "running_length": trainer.running_length.clone(),
         "generators": {k: g.get_state() for k, g in _generators(trainer).items()},
-        "config": dataclasses.asdict(trainer.cfg),
+        "config": dataclasses.asdict(trainer.cfg),     # readable copy
+        "config_obj": trainer.cfg,                       # the frozen dataclass itself (pickled)
     }
     tmp = path.with_suffix(path.suffix + ".tmp")
     torch.save(state, tmp)
@@ -75,7 +77,10 @@ def load_checkpoint(path: Path, trainer: Trainer) -> None:
     trainer.wall = state["wall_s"]
 
 
-def load_policy_state(path: str | Path) -> tuple[dict, dict]:
-    """(model state_dict, config dict) of a checkpoint, for play / export / evaluation."""
+def load_policy_state(path: str | Path) -> tuple[dict, TrainCfg]:
+    """(model state_dict, training config) of a checkpoint, for play / export / evaluation."""
+    path = Path(path)
+    if not path.exists():
+        raise FileNotFoundError(f"checkpoint {path} does not exist")
     state = torch.load(path, map_location="cpu", weights_only=False)
-    return state["model"], state["config"]
+    return state["model"], state["config_obj"]

@@ -73,6 +73,7 @@ class TrainCfg:
     ppo: PPOCfg = PPOCfg()
     reward_curriculum: RewardCurriculumCfg = RewardCurriculumCfg()
     blind: bool = False              # DreamWaQ baseline: no exteroception at all
+    latent_noise: float = 1.0        # eps scale of the rollout latents: 1 = z ~ N(mu, sigma) (paper), 0 = z = mu
     iterations: int = 1500           # PPO iterations (each = num_envs * steps_per_env frames)
     seed: int = 0
     out_dir: str = "runs/dreamwaqpp"
@@ -88,6 +89,8 @@ class TrainCfg:
             raise ValueError(f"checkpoint_every must be >= 1, got {self.checkpoint_every}")
         if not (1 <= self.torch_threads <= 256):
             raise ValueError(f"torch_threads must be in [1, 256], got {self.torch_threads}")
+        if not (0.0 <= self.latent_noise <= 1.0):
+            raise ValueError(f"latent_noise must be in [0, 1], got {self.latent_noise}")
         if self.max_minutes < 0:
             raise ValueError(f"max_minutes must be >= 0, got {self.max_minutes}")
         if self.blind == self.env.camera:

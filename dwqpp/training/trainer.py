@@ -32,7 +32,7 @@ from dwqpp.training.config import TrainCfg
 METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_return", "episode_length",
            "track_err_xy", "terrain_level", "falls", "nonfinite_resets", "lr", "beta_p", "beta_e", "p_boot",
            "loss_objective", "loss_critic", "loss_entropy", "loss_estimation", "loss_vae_p", "loss_vae_e",
-           "loss_contrastive", "loss_versatility", "recon_p", "recon_e", "kl_approx", "skipped_updates")
+           "loss_contrastive", "loss_versatility", "recon_p", "recon_e", "kl_approx", "kl_gauss", "skipped_updates")
 
 
 class Trainer:
@@ -130,7 +130,7 @@ class Trainer:
                 total.backward()
                 torch.nn.utils.clip_grad_norm_(self.params, ppo.max_grad_norm)
                 self.optim.step()
-                kl = float(out.get("kl_approx", torch.tensor(0.0)))
+                kl = float(out.get("kl_gauss", out.get("kl_approx", torch.tensor(0.0))))
                 self._adapt_lr(kl)
                 for key in METRICS:
                     if key in out.keys():

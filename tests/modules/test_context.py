@@ -28,7 +28,8 @@ def test_shapes_and_reparam_identity(variant: str) -> None:
     enc = DreamWaQppEncoder(cfg)
     out = enc(**batch())
     shapes = {"z_p": 32, "mu_p": 32, "sigma_p": 32, "v_hat": 3, "o_next_hat": 45, "z_e": 32, "z_pe": 64,
-              "mu_pe": 64, "sigma_pe": 64, "h_hat": 187, "eps_p": 32, "eps_pe": cfg.eps_pe_dim}  # fmt: skip
+              "mu_pe": 64, "sigma_pe": 64, "h_hat": 187, "eps_p": 32, "eps_pe": cfg.eps_pe_dim,
+              "extero_features": cfg.implicit_hidden if variant == "implicit_memory" else 16}  # fmt: skip
     assert {k: v.shape for k, v in out._asdict().items()} == {k: (6, d) for k, d in shapes.items()}
     torch.testing.assert_close(out.z_p, out.mu_p + out.sigma_p * out.eps_p)
     if variant == "no_fusion":
@@ -50,6 +51,20 @@ def test_stored_noise_reproduces_latents_and_deterministic_gives_means(variant: 
     assert torch.equal(det.z_p, det.mu_p) and torch.equal(det.eps_p, torch.zeros_like(det.eps_p))
     if variant != "no_fusion":
         assert torch.equal(det.z_pe, det.mu_pe)
+
+
+def test_stored_extero_features_skip_the_pointnet() -> None:
+    torch.manual_seed(0)
+    enc = DreamWaQppEncoder(tiny())
+    b = batch()
+    first = enc(**b)
+    stored = first.extero_features.detach()
+    again = enc(b["proprio_history"], None, None, eps_p=first.eps_p, eps_pe=first.eps_pe, extero_features=stored)
+    for a, c in zip(first, again, strict=True):
+        torch.testing.assert_close(a, c)
+    again.z_pe.sum().backward()
+    assert all(p.grad is None for p in enc.points.parameters())
+    assert all(p.grad is not None for p in enc.extero_head.parameters())
 
 
 @pytest.mark.parametrize("scale", [1e6, -1e6])

@@ -86,6 +86,10 @@ def test_policy_outputs_and_noise_roundtrip() -> None:
     assert torch.equal(out.loc, again.loc) and out.loc.shape == (6, 12) and out.scale.shape == (6, 12)
     v = torch.where(b["boot_mask"], out.v_hat, b["v_true"])
     torch.testing.assert_close(out.loc, policy.actor(b["proprio"], v, out.z_pe))
+    stored = policy(**b, eps_p=out.eps_p, eps_pe=out.eps_pe, extero_features=out.extero_features.detach())
+    torch.testing.assert_close(stored.loc, out.loc)
+    stored.loc.sum().backward()
+    assert all(p.grad is None for p in policy.encoder.points.parameters())
     with pytest.raises(ValueError, match="latent_dim"):
         PolicyModule(DreamWaQppEncoder(tiny()), Actor(32, AC))
 

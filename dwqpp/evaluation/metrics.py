@@ -1,0 +1,58 @@
+"""Evaluation metrics as pure functions of per-step records [T, N] (DreamWaQ++ Tables: ablation, estimation)."""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor
+
+
+def first_true(flags: Tensor) -> Tensor:
+    """Index of the first True along time of flags [T, N]; T where never. Returns [N] int64."""
+    T = flags.shape[0]
+    idx = torch.arange(T)[:, None].expand_as(flags)
+    return torch.where(flags, idx, torch.full_like(idx, T)).amin(0)
+
+
+def alive_mask(terminated: Tensor) -> Tensor:
+    """[T, N] True up to and including the step a robot terminated (its record stops counting after)."""
+    t_fall = first_true(terminated)                                             # [N]
+    return torch.arange(terminated.shape[0])[:, None] <= t_fall[None]
+
+
+def fell(terminated: Tensor) -> Tensor:
+    """[N] bool, the robot terminated (fell or touched the ground with trunk / head) during the run."""
+    return terminated.any(0)
+
+
+def reached_goal(progress_x: Tensor, terminated: Tensor, goal_x: float, within_steps: int) -> Tensor:
+    """Success: the base crossed ``goal_x`` (along +x from the spawn line) before falling and within ``within_steps``.
+
+    progress_x [T, N], terminated [T, N] -> [N] bool.
+    """
+    t_goal = first_true(progress_x >= goal_x)
+    t_fall = first_true(terminated)
+    return (t_goal < within_steps) & (t_goal < t_fall)              # a fall in the same step does not count
+
+
+def value_at_end(x: Tensor, terminated: Tensor) -> Tensor:
+    """The value of a running counter x [T, N] at the fall, or at the last step. Returns [N]."""
+    t = first_true(terminated).clamp(max=x.shape[0] - 1)
+    return x.gather(0, t[None])[0]
+
+
+def tracking_error(cmd_xy: Tensor, v_xy: Tensor, terminated: Tensor) -> Tensor:
+    """Mean ||v^cmd_xy - v_xy|| over the steps alive. [T, N, 2] x2, [T, N] -> [N]."""
+    m = alive_mask(terminated).float()
+    return ((cmd_xy - v_xy).norm(dim=-1) * m).sum(0) / m.sum(0).clamp(min=1)
+
+
+def abs_error(estimate: Tensor, truth: Tensor, terminated: Tensor) -> Tensor:
+    """Mean |estimate - truth| per component over the steps alive. [T, N, C] x2 -> [N, C]."""
+    m = alive_mask(terminated).float()[..., None]
+    return ((estimate - truth).abs() * m).sum(0) / m.sum(0).clamp(min=1)
+
+
+def mean_std(x: Tensor) -> tuple[float, float]:
+    """(mean, std) over robots; std 0 for one robot."""
+    x = x.float()
+    return float(x.mean()), float(x.std()) if x.numel() > 1 else 0.0

@@ -1,0 +1,83 @@
+"""Evaluation outputs: one JSON of every figure, a Markdown report with the tables, PNG plots."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+
+def write_json(results: dict, path: Path) -> None:
+    path.write_text(json.dumps(results, indent=2))
+
+
+def _fmt(ms: list[float] | tuple[float, float]) -> str:
+    return f"{ms[0]:.2f} ± {ms[1]:.2f}"
+
+
+def markdown(results: dict, command: str) -> str:
+    """Tables per checkpoint and scenario set; the best value of each column is in bold."""
+    lines = ["# dwqpp evaluation report", "", f"Command: `{command}`", ""]
+    names = list(results["checkpoints"])
+    sets = results["sets"]
+    for set_name, scenarios in sets.items():
+        lines += [f"## {set_name}", ""]
+        header = "| checkpoint | " + " | ".join(
+            f"{s} success [%] | {s} falls [%] | {s} distance [m] | {s} calf collisions" for s in scenarios) + " |"
+        lines += [header, "|" + "---|" * (1 + 4 * len(scenarios))]
+        best: dict[tuple[str, int], float] = {}
+        for s in scenarios:
+            rows = [results["checkpoints"][n][s] for n in names]
+            best[(s, 0)] = max(r["success_rate"] for r in rows)
+            best[(s, 1)] = min(r["fall_rate"] for r in rows)
+            best[(s, 2)] = max(r["distance_mean_std"][0] for r in rows)
+            best[(s, 3)] = min(r["calf_collisions_mean_std"][0] for r in rows)
+        for n in names:
+            cells = []
+            for s in scenarios:
+                r = results["checkpoints"][n][s]
+                vals = [r["success_rate"], r["fall_rate"], r["distance_mean_std"][0], r["calf_collisions_mean_std"][0]]
+                txt = [f"{100 * vals[0]:.1f}", f"{100 * vals[1]:.1f}", _fmt(r["distance_mean_std"]),
+                       _fmt(r["calf_collisions_mean_std"])]
+                for i in range(4):
+                    if len(names) > 1 and abs(vals[i] - best[(s, i)]) < 1e-12:
+                        txt[i] = f"**{txt[i]}**"
+                cells += txt
+            lines.append(f"| {n} | " + " | ".join(cells) + " |")
+        lines.append("")
+        if any("est_err_xyz" in results["checkpoints"][n][s] for n in names for s in scenarios):
+            lines += ["| checkpoint | scenario | tracking err [m/s] | v_x err | v_y err | v_z err | recon err [m] |",
+                      "|---|---|---|---|---|---|---|"]
+            for n in names:
+                for s in scenarios:
+                    r = results["checkpoints"][n][s]
+                    e = r["est_err_xyz"]
+                    lines.append(f"| {n} | {s} | {r['track_err_mean']:.3f} | {e[0]:.3f} | {e[1]:.3f} | {e[2]:.3f} | "
+                                 f"{r['recon_err_mean']:.3f} |")
+            lines.append("")
+    return "\n".join(lines)
+
+
+def plot_success_vs_rise(results: dict, sweep: str, path: Path) -> None:
+    """Success rate against step rise, one line per checkpoint and stair run (paper: success-rate figure)."""
+    fig, ax = plt.subplots(figsize=(6, 4))
+    for n, res in results["checkpoints"].items():
+        by_run: dict[str, list[tuple[float, float]]] = {}
+        for s in results["sets"][sweep]:
+            rise, run = s.split("_rise")[1].split("_run")
+            by_run.setdefault(run, []).append((float(rise), 100 * res[s]["success_rate"]))
+        for run, pts in by_run.items():
+            pts.sort()
+            ax.plot([p[0] * 100 for p in pts], [p[1] for p in pts], marker="o", label=f"{n} (run {run} m)")
+    ax.set_xlabel("step rise [cm]")
+    ax.set_ylabel("success [%]")
+    ax.set_ylim(-5, 105)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,127 @@
+"""Run a policy on a scenario with N robots and reduce the records to the paper's metrics."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+
+import numpy as np
+import torch
+from tensordict import TensorDictBase
+
+from dwqpp.envs import layout
+from dwqpp.envs.commands import CommandCfg
+from dwqpp.envs.rotations import yaw_of
+from dwqpp.envs.sensors import SensorCfg
+from dwqpp.envs.terrain import single_tile_terrain
+from dwqpp.evaluation import metrics as M
+from dwqpp.evaluation.scenarios import Scenario
+from dwqpp.training.build import make_agent, make_env
+from dwqpp.training.config import TrainCfg
+from dwqpp.transforms.base import set_evaluation
+from dwqpp.transforms.failures import ExteroFailure, FailureCfg
+
+Policy = Callable[[TensorDictBase], TensorDictBase]
+
+
+def checkpoint_policy(cfg: TrainCfg, model_state: dict) -> Policy:
+    """The deterministic policy of a checkpoint (latent means, v = v_hat, action = mean), writing its latents."""
+    agent = make_agent(cfg, seed=cfg.seed)
+    agent.loss.load_state_dict(model_state)
+    agent.noise.deterministic = True
+
+    @torch.no_grad()
+    def act(td: TensorDictBase) -> TensorDictBase:
+        td = agent.rollout_policy(td)
+        td["action"] = td["loc"]
+        return td
+
+    return act
+
+
+def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int):
+    """The training env rebuilt on the scenario's tile, in evaluation mode, commands fixed to (vx, 0, 0)."""
+    cmd = CommandCfg(lin_vel_x=(sc.vx, sc.vx), lin_vel_y=(0.0, 0.0), yaw_rate=(0.0, 0.0), min_norm=0.0,
+                     resample_s=1e6)
+    sensor = cfg.env.sensor if sc.sensor == cfg.env.sensor.kind else _swap_sensor(cfg.env.sensor, sc.sensor)
+    env_cfg = dataclasses.replace(cfg.env, num_envs=num_robots, commands=cmd, curriculum=False, max_init_level=0,
+                                  episode_length_s=sc.seconds + 5.0, spawn_xy=0.0, spawn_yaw=0.0, sensor=sensor,
+                                  spawn_line=0.4 * cfg.env.terrain.tile_size / 2,
+                                  randomization=dataclasses.replace(cfg.env.randomization, push_vel=0.0))
+    cfg = dataclasses.replace(cfg, env=env_cfg)
+    terrain = single_tile_terrain(sc.tile, rng=np.random.default_rng(seed))
+    extra = []
+    if sc.failure != "none" and not cfg.blind:
+        extra = [ExteroFailure(FailureCfg(mode=sc.failure), generator=torch.Generator().manual_seed(seed + 5))]
+    env = make_env(cfg, seed=seed, terrain=terrain, extra=extra)
+    set_evaluation(env)
+    return env
+
+
+def _swap_sensor(s: SensorCfg, kind: str) -> SensorCfg:
+    """Same number of points, another pattern (zero-shot sensor swap)."""
+    if kind == "spinning_lidar":
+        return dataclasses.replace(s, kind=kind, vfov_deg=45.0)
+    return dataclasses.replace(s, kind=kind, vfov_deg=60.0)
+
+
+@torch.no_grad()
+def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int, seed: int = 0,
+                 env=None) -> dict:
+    """Simulate ``sc`` for N robots; returns per-robot metric tensors and their summary."""
+    env = env if env is not None else scenario_env(cfg, sc, num_robots, seed)
+    base = env.base_env
+    td = env.reset()                                     # robots on a line across the tile (spawn_line), facing +x
+    x0 = base.sim.qpos()[:, 0].clone()
+    steps = round(sc.seconds / base.dt)
+    rec: dict[str, list[torch.Tensor]] = {k: [] for k in ("x", "term", "cmd", "v", "v_hat", "calf", "dist",
+                                                           "h", "h_hat")}
+    for _ in range(steps):
+        yaw = yaw_of(base.sim.qpos()[:, 3:7])
+        base.commands[:, 2] = (-0.5 * torch.atan2(yaw.sin(), yaw.cos())).clamp(-1.0, 1.0)   # hold heading +x
+        td = policy(td)
+        td = env.step(td)
+        nxt = td["next"]
+        rec["x"].append(base.sim.qpos()[:, 0] - x0)
+        rec["term"].append(nxt["terminated"][:, 0].clone())
+        rec["cmd"].append(nxt[layout.COMMAND_KEY][:, :2].clone())
+        rec["v"].append(nxt[layout.BASE_LIN_VEL].clone())
+        rec["v_hat"].append(td["v_hat"].clone() if "v_hat" in td.keys() else torch.full((num_robots, 3), math.nan))
+        rec["calf"].append(nxt["info", "calf_collisions"].clone())
+        rec["dist"].append(nxt["info", "distance"].clone())
+        rec["h"].append(td[layout.HEIGHT_SCAN].clone())
+        rec["h_hat"].append(td["h_hat"].clone() if "h_hat" in td.keys() else torch.full_like(td[layout.HEIGHT_SCAN],
+                                                                                             math.nan))
+        td = nxt
+    r = {k: torch.stack(v) for k, v in rec.items()}                    # [T, N, ...]
+    return summarize(sc, r, base.dt)
+
+
+def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
+    """Reduce [T, N] records to per-robot metrics and the scenario's table row."""
+    term = r["term"]
+    out = {
+        "fell": M.fell(term),
+        "distance": M.value_at_end(r["dist"], term),
+        "calf_collisions": M.value_at_end(r["calf"], term),
+        "track_err": M.tracking_error(r["cmd"], r["v"][..., :2], term),
+        "est_err": M.abs_error(r["v_hat"], r["v"], term),              # [N, 3]
+        "recon_err": M.abs_error(r["h_hat"], r["h"], term).mean(-1),  # [N]
+    }
+    if sc.goal_x is not None:
+        out["success"] = M.reached_goal(r["x"], term, sc.goal_x, round(sc.goal_seconds / dt))
+    else:
+        out["success"] = ~out["fell"]
+    summary = {
+        "scenario": sc.name,
+        "robots": int(term.shape[1]),
+        "success_rate": float(out["success"].float().mean()),
+        "fall_rate": float(out["fell"].float().mean()),
+        "distance_mean_std": M.mean_std(out["distance"]),
+        "calf_collisions_mean_std": M.mean_std(out["calf_collisions"]),
+        "track_err_mean": float(out["track_err"].mean()),
+        "est_err_xyz": [float(v) for v in out["est_err"].nanmean(0)],
+        "recon_err_mean": float(out["recon_err"].nanmean()),
+    }
+    return {"per_robot": out, "summary": summary}

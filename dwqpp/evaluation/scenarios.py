@@ -1,0 +1,87 @@
+"""Evaluation scenarios: a terrain tile, fixed forward commands, a duration and a goal line (paper protocol)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from dwqpp.envs.terrain_tiles import TileParams
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scenario:
+    """Robots spawn facing +x at the tile centre (y spread), get vx, hold their heading, and walk for ``seconds``.
+
+    ``goal_x`` is the distance along +x from the spawn line whose crossing counts as success (None: no goal).
+    """
+
+    name: str
+    tile: TileParams
+    vx: float = 0.6                    # commanded forward speed [m/s]
+    seconds: float = 20.0
+    goal_x: float | None = None        # success line [m from the tile centre]
+    goal_seconds: float = 10.0         # the goal must be reached within this time [s]
+    failure: str = "none"              # exteroception failure mode (transforms/failures.py) or "none"
+    sensor: str = "depth_camera"       # sensor swap: depth_camera | spinning_lidar | livox
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.vx <= 3.0):
+            raise ValueError(f"vx must be in [0, 3] m/s, got {self.vx}")
+        if not (0.1 <= self.seconds <= 120.0):
+            raise ValueError(f"seconds must be in [0.1, 120], got {self.seconds}")
+
+
+def linear_stairs(rise: float, run: float = 0.3, *, vx: float = 0.6, seconds: float = 10.0) -> Scenario:
+    """A straight flight up along +x (paper: stair-climb success figure); success = on the last stair in 10 s."""
+    steps = 10 if run <= 0.3 else 5
+    tile = TileParams(kind="linear_stairs", step_rise=rise, step_run=run, num_steps=steps, start_offset=1.0)
+    last_edge = tile.start_offset + (steps - 1) * run
+    return Scenario(name=f"stairs_rise{rise:.2f}_run{run:.1f}", tile=tile, vx=vx, seconds=seconds,
+                    goal_x=last_edge + min(0.15, run / 2), goal_seconds=10.0)
+
+
+def stairs_easy() -> Scenario:
+    """Continuous stairs, 10 cm steps (paper ablation table: Stairs-easy), 20 s."""
+    return _continuous("stairs_easy", 0.10)
+
+
+def stairs_hard() -> Scenario:
+    """Continuous stairs, 20 cm steps (Stairs-hard), 20 s."""
+    return _continuous("stairs_hard", 0.20)
+
+
+def _continuous(name: str, rise: float) -> Scenario:
+    tile = TileParams(kind="linear_stairs", step_rise=rise, step_run=0.3, num_steps=10, start_offset=1.0)
+    return Scenario(name=name, tile=tile, vx=0.6, seconds=20.0, goal_x=tile.start_offset + 9 * 0.3 + 0.15)
+
+
+def discrete() -> Scenario:
+    """Discrete obstacles 5-25 cm (Discrete), 20 s; success = not falling."""
+    tile = TileParams(kind="discrete", obstacle_height_min=0.05, obstacle_height_max=0.25, platform_size=1.0,
+                      obstacle_count=30)
+    return Scenario(name="discrete", tile=tile, vx=0.6, seconds=20.0)
+
+
+def flat(vx: float = 0.6) -> Scenario:
+    return Scenario(name="flat", tile=TileParams(kind="flat"), vx=vx, seconds=20.0)
+
+
+def rough(vx: float = 0.6) -> Scenario:
+    return Scenario(name="rough", tile=TileParams(kind="rough", rough_height=0.04), vx=vx, seconds=20.0)
+
+
+def stair_sweep(runs: tuple[float, ...] = (0.3, 0.6), rises: tuple[float, ...] = (0.05, 0.10, 0.15, 0.20, 0.25, 0.30)
+                ) -> list[Scenario]:
+    """The success-rate-against-rise sweep of the paper's figure."""
+    return [linear_stairs(r, run) for run in runs for r in rises]
+
+
+def ablation_table() -> list[Scenario]:
+    return [stairs_easy(), stairs_hard(), discrete()]
+
+
+def failure_set(base: Scenario) -> list[Scenario]:
+    """Exteroception failures on one scenario (paper: locomotion under exteroception failure)."""
+    from dataclasses import replace
+
+    return [base] + [replace(base, name=f"{base.name}_{m}", failure=m)
+                     for m in ("white_noise", "missing", "frozen", "calibration")]

@@ -1,0 +1,42 @@
+"""Train the blind DreamWaQ baseline, or any ablation of the paper's table, with the DreamWaQ++ pipeline.
+
+    python recipes/dreamwaq.py                                  # blind DreamWaQ (no exteroception)
+    python recipes/dreamwaq.py --ablation no_memory             # DreamWaQ++ without the exteroceptive memory
+    python recipes/dreamwaq.py --ablation implicit_memory       # ... with an LSTM "implicit memory" encoder
+    python recipes/dreamwaq.py --ablation no_fusion             # ... with z^pe = z^p ++ z^e (no mixer)
+    python recipes/dreamwaq.py --ablation no_contrastive        # ... without Eq. 12
+    python recipes/dreamwaq.py --ablation no_versatility        # ... without Eq. 13-14
+    python recipes/dreamwaq.py --preset smoke --help            # every other field, as recipes/dreamwaqpp.py
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+import tyro
+
+from dwqpp.training.config import PRESETS, TrainCfg
+from dwqpp.training.trainer import Trainer
+from dwqpp.training.variants import ABLATIONS, apply_ablation
+
+
+def parse(argv: list[str]) -> TrainCfg:
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--preset", choices=sorted(PRESETS), default="cpu")
+    pre.add_argument("--ablation", choices=ABLATIONS, default="blind")
+    known, rest = pre.parse_known_args(argv)
+    base = apply_ablation(PRESETS[known.preset](), known.ablation)
+    base = dataclasses.replace(base, out_dir=base.out_dir.replace("dreamwaqpp", f"dreamwaq_{known.ablation}")
+                               if known.preset == "cpu" else f"{base.out_dir}_{known.ablation}")
+    return tyro.cli(TrainCfg, default=base, args=rest,
+                    description=__doc__ + f"\n(preset: {known.preset}, ablation: {known.ablation})")
+
+
+if __name__ == "__main__":
+    cfg = parse(sys.argv[1:])
+    rows = Trainer(cfg).run()
+    if rows:
+        print(f"iteration {int(rows[-1]['iteration'])}: reward/step {rows[-1]['reward_per_step']:.4f}, "
+              f"xy tracking error {rows[-1]['track_err_xy']:.3f} m/s; checkpoint in {cfg.out_dir}")

@@ -1,0 +1,79 @@
+"""Evaluate checkpoints with the paper's protocol; writes results.json, report.md and plots to one folder.
+
+    python recipes/evaluate.py ckpt_a.pt ckpt_b.pt --names dreamwaqpp dreamwaq --robots 64 --out-dir eval/
+    python recipes/evaluate.py CKPT --sets locomotion stairs_10_15 --robots 256
+
+Sets: ``locomotion`` (flat, rough: falls and tracking), ``stair_sweep`` (success against rise, runs 0.3 / 0.6 m),
+``ablation`` (stairs-easy, stairs-hard, discrete, 20 s), ``stairs_10_15`` (10 and 15 cm stairs), ``estimation``
+(stairs with rises in [0.1, 0.3] m at 0.5 m/s for 5 s), ``failures`` (white noise, missing, frozen, calibration
+error on 10 cm stairs), ``sensor_swap`` (spinning and non-repetitive LiDAR patterns, zero-shot). Deterministic for a
+seed. The paper uses 1,000 robots; the default (64) finishes in minutes on 2 cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from dwqpp.evaluation import scenarios as S
+from dwqpp.evaluation.report import markdown, plot_success_vs_rise, write_json
+from dwqpp.evaluation.runner import checkpoint_policy, run_scenario
+from dwqpp.training.checkpoint import load_policy_state
+
+SETS = {
+    "locomotion": lambda: [S.flat(), S.rough()],
+    "stair_sweep": S.stair_sweep,
+    "ablation": S.ablation_table,
+    "stairs_10_15": lambda: [S.linear_stairs(0.10), S.linear_stairs(0.15)],
+    "estimation": lambda: [dataclasses.replace(S.linear_stairs(r, vx=0.5, seconds=5.0), name=f"est_rise{r:.2f}")
+                           for r in (0.1, 0.2, 0.3)],
+    "failures": lambda: S.failure_set(S.linear_stairs(0.10)),
+    "sensor_swap": lambda: [dataclasses.replace(S.linear_stairs(0.10), name=f"stairs_0.10_{k}", sensor=k)
+                            for k in ("depth_camera", "spinning_lidar", "livox")],
+}
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("checkpoints", type=Path, nargs="+")
+    p.add_argument("--names", nargs="*", default=None)
+    p.add_argument("--sets", nargs="*", choices=sorted(SETS), default=["locomotion", "stairs_10_15"])
+    p.add_argument("--robots", type=int, default=64)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--torch-threads", type=int, default=1)
+    p.add_argument("--out-dir", type=Path, default=Path("eval"))
+    a = p.parse_args()
+    if not 1 <= a.robots <= 4096:
+        raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
+    names = a.names or [c.parent.name or c.stem for c in a.checkpoints]
+    if len(names) != len(a.checkpoints):
+        raise SystemExit(f"--names needs one name per checkpoint ({len(a.checkpoints)}), got {len(names)}")
+    torch.set_num_threads(a.torch_threads)
+    a.out_dir.mkdir(parents=True, exist_ok=True)
+    sets = {s: SETS[s]() for s in a.sets}
+    results = {"robots": a.robots, "seed": a.seed, "checkpoints": {}, "sets": {k: [sc.name for sc in v]
+                                                                               for k, v in sets.items()}}
+    jobs = [(n, c, sc) for n, c in zip(names, a.checkpoints, strict=True) for v in sets.values() for sc in v]
+    cache: dict[str, tuple] = {}
+    for name, ckpt, sc in tqdm(jobs, desc="evaluate"):
+        if name not in cache:
+            state, cfg = load_policy_state(ckpt)
+            cache[name] = (cfg, checkpoint_policy(cfg, state))
+        cfg, policy = cache[name]
+        res = run_scenario(cfg, policy, sc, num_robots=a.robots, seed=a.seed)
+        results["checkpoints"].setdefault(name, {})[sc.name] = res["summary"]
+    write_json(results, a.out_dir / "results.json")
+    command = "python recipes/evaluate.py " + " ".join(sys.argv[1:])
+    (a.out_dir / "report.md").write_text(markdown(results, command))
+    if "stair_sweep" in sets:
+        plot_success_vs_rise(results, "stair_sweep", a.out_dir / "stair_success.png")
+    print(f"wrote {a.out_dir / 'results.json'} and {a.out_dir / 'report.md'}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,83 @@
+"""Each evaluation metric on a scripted case whose answer is known."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+from tensordict import TensorDictBase
+
+from dwqpp.envs.quadruped import QuadrupedCfg
+from dwqpp.evaluation import metrics as M
+from dwqpp.evaluation import scenarios as S
+from dwqpp.evaluation.runner import run_scenario, scenario_env, summarize
+from dwqpp.training.config import TrainCfg, blind
+
+CFG = blind(dataclasses.replace(TrainCfg(), env=QuadrupedCfg(num_envs=4, nthread=1)))
+
+
+def zero_policy(td: TensorDictBase) -> TensorDictBase:
+    td["action"] = torch.zeros(td.batch_size[0], 12)
+    return td
+
+
+def test_pure_metrics_hand_cases() -> None:
+    term = torch.tensor([[0, 0], [0, 1], [0, 1], [0, 0]], dtype=torch.bool)     # [T=4, N=2]: robot 1 falls at t=1
+    assert M.first_true(term).tolist() == [4, 1]
+    assert M.fell(term).tolist() == [False, True]
+    x = torch.tensor([[0.0, 0.0], [1.0, 2.0], [2.0, 2.0], [3.0, 3.0]])
+    assert M.reached_goal(x, term, goal_x=2.0, within_steps=4).tolist() == [True, False]   # robot 1 fell first
+    assert M.reached_goal(x, term, goal_x=2.0, within_steps=2).tolist() == [False, False]  # robot 0 too late
+    assert M.value_at_end(x, term).tolist() == [3.0, 2.0]
+    cmd = torch.ones(4, 2, 2)
+    v = torch.zeros(4, 2, 2)
+    assert torch.allclose(M.tracking_error(cmd, v, term), torch.full((2,), 2**0.5))
+
+
+def test_robot_held_still_fails_and_teleported_robot_succeeds() -> None:
+    sc = S.linear_stairs(0.10, seconds=2.0)
+    env = scenario_env(CFG, sc, num_robots=2, seed=0)
+    base = env.base_env
+    steps = {"t": 0}
+
+    def teleport(td: TensorDictBase) -> TensorDictBase:
+        steps["t"] += 1
+        if steps["t"] == 20:                             # robot 1 jumps onto the top of the flight, standing
+            qpos = base.sim.qpos().clone()
+            qpos[1, 0] += sc.goal_x + 0.3
+            qpos[1, 2] = base.terrain_height(qpos[1:2, :2])[0] + base.cfg.robot.spawn_height
+            base.sim.reset(torch.tensor([1]), qpos[1:2], torch.zeros(1, base.model.nv))
+        return zero_policy(td)
+
+    out = run_scenario(CFG, teleport, sc, num_robots=2, env=env)["per_robot"]
+    assert out["success"].tolist() == [False, True]
+    assert not out["fell"].any()
+
+
+def test_calf_collisions_counted_on_a_planted_contact() -> None:
+    sc = S.flat()
+    sc = dataclasses.replace(sc, seconds=1.0)
+    env = scenario_env(CFG, sc, num_robots=2, seed=0)
+    base = env.base_env
+    steps = {"t": 0}
+
+    def kneel(td: TensorDictBase) -> TensorDictBase:
+        steps["t"] += 1
+        if steps["t"] == 10:                             # robot 0 is put down on its knees: 4 calves touch
+            qpos = base.sim.qpos().clone()
+            qpos[0, 2] = base.terrain_height(qpos[0:1, :2])[0] + 0.06
+            qpos[0, base._jq] = torch.tensor([0.0, 1.2, -2.7] * 4)
+            base.sim.reset(torch.tensor([0]), qpos[0:1], torch.zeros(1, base.model.nv))
+        return zero_policy(td)
+
+    out = run_scenario(CFG, kneel, sc, num_robots=2, env=env)["per_robot"]
+    assert out["calf_collisions"][0] >= 4 and out["calf_collisions"][1] == 0
+
+
+def test_summary_has_every_figure() -> None:
+    T, N = 5, 3
+    rec = {"x": torch.zeros(T, N), "term": torch.zeros(T, N, dtype=torch.bool), "cmd": torch.zeros(T, N, 2),
+           "v": torch.zeros(T, N, 3), "v_hat": torch.ones(T, N, 3), "calf": torch.zeros(T, N),
+           "dist": torch.zeros(T, N), "h": torch.zeros(T, N, 187), "h_hat": torch.full((T, N, 187), 0.5)}
+    s = summarize(S.flat(), rec, 0.02)["summary"]
+    assert s["success_rate"] == 1.0 and s["est_err_xyz"] == [1.0, 1.0, 1.0] and abs(s["recon_err_mean"] - 0.5) < 1e-6
