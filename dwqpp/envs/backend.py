@@ -44,9 +44,6 @@ class SimBackend(Protocol):
 
     def site_pos(self) -> Tensor: ...
 
-    def body_pos(self) -> Tensor:
-        return torch.from_numpy(self._xpos).to(torch.float32)              # [N, nbody, 3]
-
     def site_mat(self, site: int) -> Tensor: ...
 
     def body_pos(self) -> Tensor: ...

@@ -138,6 +138,7 @@ class QuadrupedEnv(EnvBase):
         self.cols = torch.arange(N) % self.terrain.tile_origins.shape[1]
         self.start_xy = z(N, 2)
         self.prev_foot = z(N, 4, 3)
+        self.air_time = z(N, 4)                                    # [s] since each foot left the ground
         self.prev_calf = torch.zeros(N, 4, dtype=torch.bool)
         self.prev_thigh = torch.zeros(N, 4, dtype=torch.bool)
         self.points = z(N, P, 3)
@@ -244,6 +245,7 @@ class QuadrupedEnv(EnvBase):
         self.start_xy[ids] = xy
         self.prev_foot[ids] = self.sim.site_pos()[ids][:, self.index.foot_sites]
         self.prev_calf[ids] = False
+        self.air_time[ids] = 0.0
         self.prev_thigh[ids] = False
         for k in ("calf_collisions", "thigh_collisions", "distance"):
             self.info[k][ids] = 0.0
@@ -320,6 +322,11 @@ class QuadrupedEnv(EnvBase):
         trunk = (sd[:, self.index.sensor_trunk] > 0).any(-1)
         feet = self.sim.site_pos()[:, self.index.foot_sites]                         # [N, 4, 3]
         foot_vel = (feet - self.prev_foot) / self.dt
+        contact = sd[:, self.index.sensor_foot] > 0                                  # [N, 4]
+        self.air_time += self.dt
+        self._first_contact = contact & (self.air_time > self.dt)
+        self._air_time_at_touchdown = self.air_time.clone()
+        self.air_time = torch.where(contact, torch.zeros_like(self.air_time), self.air_time)
         self.prev_foot = feet
 
         terms = self._reward_terms(v, omega, g, qd, tau, qpos, feet, foot_vel, calf, thigh)
@@ -376,6 +383,8 @@ class QuadrupedEnv(EnvBase):
             "smoothness": lambda: R.cost_smoothness(a, a1, a2),
             "power_distribution": lambda: R.cost_power_distribution(tau, qd),
             "collision": lambda: R.cost_collision((calf.sum(-1) + thigh.sum(-1)).float()),
+            "feet_air_time": lambda: R.reward_feet_air_time(self._air_time_at_touchdown, self._first_contact,
+                                                            self.commands[:, :2].norm(dim=-1) > 0.1),
             "style_joint_torque": lambda: R.cost_joint_torque(tau),
             "style_joint_vel": lambda: R.cost_joint_vel(qd),
             "style_joint_acc": lambda: R.cost_joint_acc(qdd),

@@ -84,6 +84,15 @@ def cost_joint_vel(qd: Tensor) -> Tensor:
     return qd.pow(2).sum(-1)
 
 
+def reward_feet_air_time(air_time: Tensor, first_contact: Tensor, moving: Tensor, target: float = 0.5) -> Tensor:
+    """sum_f (t_air,f - target) at each touchdown, only while commanded to move (legged_gym). [N, 4] x2, [N] -> [N].
+
+    Not in DreamWaQ's table: it rewards stepping, which a 2-core budget needs to leave the stand-still optimum.
+    Can be negative (short steps); the weight is >= 0.
+    """
+    return ((air_time - target) * first_contact.float()).sum(-1) * moving.float()
+
+
 def cost_collision(count: Tensor) -> Tensor:
     """Number of thigh and calf geoms touching the terrain. [N] -> [N]."""
     return count
@@ -106,6 +115,7 @@ class RewardCfg:
     smoothness: float = -0.01
     power_distribution: float = -1e-6
     collision: float = 0.0                       # not in DreamWaQ's table; available for experiments
+    feet_air_time: float = 0.0                   # legged_gym's stepping reward, not in DreamWaQ's table
     # reward curriculum (Eq. 15): initial weights w_0 of the annealed style terms (paper Table: initial weight)
     style_joint_torque: float = -5e-6
     style_joint_vel: float = -6e-6
@@ -117,7 +127,7 @@ class RewardCfg:
                                                  # and terminations, falling early would pay
 
     def __post_init__(self) -> None:
-        positive = ("lin_vel_tracking", "ang_vel_tracking")
+        positive = ("lin_vel_tracking", "ang_vel_tracking", "feet_air_time")
         for f in fields(self):
             v = getattr(self, f.name)
             if f.name in positive and v < 0:

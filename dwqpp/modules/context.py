@@ -50,7 +50,7 @@ class ContextCfg:
     use_memory_age: bool = False  # per-point age as a 4th PointNet input
     memory_age_scale: float = 0.04  # age multiplier [1 / control step]
     memory_scans: int = 5  # K, scans in the memory (10 Hz scans, 0.5 s)
-    memory_newest_last: bool = True  # memory layout: block K-1 is the newest scan
+    memory_newest_first: bool = True  # memory layout: block 0 is the newest scan (Eq. 2, dwqpp.transforms.memory)
     implicit_hidden: int = 64  # LSTM size of the "implicit_memory" variant
     fusion_hidden: int = 256  # token-MLP width of the multi-modal mixer
     fusion_channel_hidden: int = 256  # channel-MLP width of the multi-modal mixer
@@ -100,7 +100,14 @@ def dreamwaq_cfg() -> ContextCfg:
 
 
 def cpu_context_cfg(variant: str = "full") -> ContextCfg:
-    """Widths chosen by ``benchmarks/inference.py`` for CPU training (see README): same latents, cheaper MLPs."""
+    """CPU-training widths chosen with ``benchmarks/inference.py``: same latents and structure, cheaper MLPs.
+
+    Proprio mixer 64 (tokens) / 16 (channels) with one hidden layer per MLP, fusion mixer 64 / 16, PointNet 3-16-32.
+    Provisional figures (1 thread, shared 2-core machine, 6,144-sample minibatch in sub-batches of 1,024, K*P =
+    5 x 32 points): forward + backward 0.98 s against 0.22 s for blind DreamWaQ (paper widths: 8.1 s); 0.41 s when
+    the PointNet features are stored at rollout time (``extero_features``). Estimated iteration: 4.1x blind
+    end-to-end, 2.2x with stored features (target <= 2.5x).
+    """
     return replace(
         ContextCfg(variant=variant),
         mixer_hidden=64,
@@ -155,7 +162,7 @@ class DreamWaQppEncoder(nn.Module):
         self.implicit = None
         if cfg.variant == "implicit_memory":
             self.implicit = ImplicitMemoryEncoder(
-                self.points, cfg.memory_scans, cfg.implicit_hidden, cfg.memory_newest_last
+                self.points, cfg.memory_scans, cfg.implicit_hidden, cfg.memory_newest_first
             )
             feat = cfg.implicit_hidden
         if cfg.variant == "no_fusion":
@@ -172,14 +179,14 @@ class DreamWaQppEncoder(nn.Module):
         if self.implicit is not None:
             return self.implicit(points, mask, age)
         if self.cfg.variant == "no_memory":
-            points, mask, age = newest_scan(points, mask, age, self.cfg.memory_scans, self.cfg.memory_newest_last)
+            points, mask, age = newest_scan(points, mask, age, self.cfg.memory_scans, self.cfg.memory_newest_first)
         return self.points(points, mask, age)
 
     def forward(
         self,
         proprio_history: Tensor,
-        memory_points: Tensor,
-        memory_mask: Tensor,
+        memory_points: Tensor | None,
+        memory_mask: Tensor | None,
         memory_age: Tensor | None = None,
         eps_p: Tensor | None = None,
         eps_pe: Tensor | None = None,
@@ -191,8 +198,9 @@ class DreamWaQppEncoder(nn.Module):
 
         Args:
             proprio_history: o^{p,H}_t, [N, H, 45], newest last.
-            memory_points: o^{e,K}_t, [N, K*P, 3] in the current body frame [m] (layout: memory_variants.py).
-            memory_mask: [N, K*P] bool, True for valid points.
+            memory_points: o^{e,K}_t, [N, K*P, 3] in the current body frame [m] (layout: memory_variants.py);
+                may be ``None`` only when ``extero_features`` is given.
+            memory_mask: [N, K*P] bool, True for valid points (``None`` likewise).
             memory_age: [N, K*P] control steps since each point was measured (read when ``cfg.use_memory_age``).
             eps_p: noise for z^p, [N, z_p]; drawn when ``None`` (the draw is returned in the output).
             eps_pe: noise for z^pe, [N, cfg.eps_pe_dim]; drawn when ``None``.
@@ -208,6 +216,8 @@ class DreamWaQppEncoder(nn.Module):
         p = self.proprio(proprio_history, eps_p, deterministic, generator)
         feat = extero_features
         if feat is None:
+            if memory_points is None or memory_mask is None:
+                raise ValueError("pass memory_points and memory_mask, or stored extero_features")
             feat = self.encode_memory(memory_points, memory_mask, memory_age)  # [N, F]
         if eps_pe is None or deterministic:
             eps_pe = sample_eps(feat, self.cfg.eps_pe_dim, deterministic, generator)  # [N, eps_pe_dim]

@@ -1,9 +1,8 @@
 """Memory ablations of the exteroceptive branch (DreamWaQ++ Sec. Ablation Study: "no memory", "implicit memory").
 
-Memory layout (the contract with the memory transform, Eq. 2-3): ``memory_points`` [N, K*P, 3] holds K scans of P
-points each as consecutive blocks; ``newest_last=True`` (default) means block K-1 is o^e_t, the newest scan, like
-every other history in dwqpp (``proprio_history`` is newest last). Eq. 2 writes the union newest first; pass
-``newest_last=False`` for that order.
+Memory layout (the contract with ``dwqpp.transforms.memory``, Eq. 2-3): ``memory_points`` [N, K*P, 3] holds K
+scans of P points each as consecutive blocks, newest first as Eq. 2 writes it (block 0 is o^e_t);
+``newest_first=False`` reads block K-1 as the newest instead.
 
 - "no memory": the same encoder fed with the newest scan only, :func:`newest_scan`.
 - "implicit memory": each of the K scans is encoded separately by the shared PointNet (+ confidence filter), and an
@@ -17,6 +16,7 @@ every other history in dwqpp (``proprio_history`` is newest last). Eq. 2 writes 
 
 from __future__ import annotations
 
+import torch
 from torch import Tensor, nn
 
 from dwqpp.modules.point_encoder import PointEncoder
@@ -25,16 +25,16 @@ from dwqpp.modules.point_encoder import PointEncoder
 def split_scans(x: Tensor, num_scans: int) -> Tensor:
     """[N, K*P, ...] -> [N, K, P, ...] (K = ``num_scans`` consecutive blocks)."""
     n, m = x.shape[0], x.shape[1]
-    if m % num_scans != 0:
+    if not torch.jit.is_tracing() and m % num_scans != 0:
         raise ValueError(f"memory of {m} points is not {num_scans} scans of equal size")
     return x.reshape(n, num_scans, m // num_scans, *x.shape[2:])
 
 
 def newest_scan(
-    points: Tensor, mask: Tensor, age: Tensor | None, num_scans: int, newest_last: bool = True
+    points: Tensor, mask: Tensor, age: Tensor | None, num_scans: int, newest_first: bool = True
 ) -> tuple[Tensor, Tensor, Tensor | None]:
     """o^e_t out of o^{e,K}_t (Eq. 2): the newest of K blocks. [N, K*P, 3], [N, K*P] -> [N, P, 3], [N, P]."""
-    k = num_scans - 1 if newest_last else 0
+    k = 0 if newest_first else num_scans - 1
     pts = split_scans(points, num_scans)[:, k]  # [N, P, 3]
     msk = split_scans(mask, num_scans)[:, k]  # [N, P]
     return pts, msk, (None if age is None else split_scans(age, num_scans)[:, k])
@@ -47,14 +47,14 @@ class ImplicitMemoryEncoder(nn.Module):
         point_encoder: the shared PointNet + confidence filter (output C).
         num_scans: K, scans in the window.
         hidden: LSTM hidden size (the output size).
-        newest_last: memory layout, see the module docstring.
+        newest_first: memory layout, see the module docstring.
     """
 
-    def __init__(self, point_encoder: PointEncoder, num_scans: int = 5, hidden: int = 64, newest_last: bool = True):
+    def __init__(self, point_encoder: PointEncoder, num_scans: int = 5, hidden: int = 64, newest_first: bool = True):
         super().__init__()
         self.point_encoder = point_encoder
         self.lstm = nn.LSTM(point_encoder.out_dim, hidden, batch_first=True)
-        self.num_scans, self.newest_last, self.out_dim = num_scans, newest_last, hidden
+        self.num_scans, self.newest_first, self.out_dim = num_scans, newest_first, hidden
 
     def forward(self, points: Tensor, mask: Tensor, age: Tensor | None = None) -> Tensor:
         """points [N, K*P, 3], mask [N, K*P], age [N, K*P] | None -> last LSTM hidden state [N, hidden]."""
@@ -63,7 +63,7 @@ class ImplicitMemoryEncoder(nn.Module):
         msk = split_scans(mask, k).flatten(0, 1)  # [N*K, P]
         ag = None if age is None else split_scans(age, k).flatten(0, 1)  # [N*K, P]
         f = self.point_encoder(pts, msk, ag).reshape(n, k, -1)  # [N, K, C]
-        if not self.newest_last:
-            f = f.flip(1)  # oldest first
+        if self.newest_first:
+            f = f.flip(1)  # the LSTM runs oldest -> newest
         _, (h_n, _) = self.lstm(f)  # h_n: [1, N, hidden], zero initial state
         return h_n[-1]

@@ -39,7 +39,6 @@ class PolicyOutput(NamedTuple):
     h_hat: Tensor  # [N, 187]
     eps_p: Tensor  # [N, 32] noise used: store it in the rollout, pass it back in the update
     eps_pe: Tensor  # [N, eps_pe_dim]
-    extero_features: Tensor  # [N, F] pooled PointNet features (storable, see DreamWaQppEncoder.forward)
 
 
 class PolicyModule(nn.Module):
@@ -60,8 +59,8 @@ class PolicyModule(nn.Module):
         self,
         proprio: Tensor,
         proprio_history: Tensor,
-        memory_points: Tensor,
-        memory_mask: Tensor,
+        memory_points: Tensor | None,
+        memory_mask: Tensor | None,
         v_true: Tensor,
         boot_mask: Tensor,
         eps_p: Tensor | None = None,
@@ -76,8 +75,8 @@ class PolicyModule(nn.Module):
         Args:
             proprio: o^p_t [N, 45].
             proprio_history: [N, H, 45].
-            memory_points: [N, K*P, 3].
-            memory_mask: [N, K*P] bool.
+            memory_points: [N, K*P, 3] (``None`` only with ``extero_features``).
+            memory_mask: [N, K*P] bool (likewise).
             v_true: ground-truth body velocity [N, 3] (same scaling as v_hat).
             boot_mask: [N, 1] bool, True: the actor reads v_hat (detached).
             eps_p: noise for z^p [N, 32] (``None``: drawn and returned).
@@ -85,7 +84,8 @@ class PolicyModule(nn.Module):
             memory_age: [N, K*P] per-point age, if the encoder uses it.
             deterministic: latents = means.
             generator: RNG for drawn noise.
-            extero_features: stored pooled PointNet features [N, F]; skips the PointNet (see the encoder).
+            extero_features: pooled PointNet features [N, F] stored at rollout time (``encoder.encode_memory``);
+                skips the PointNet (see :meth:`DreamWaQppEncoder.forward`).
 
         Returns:
             :class:`PolicyOutput` (a TensorDictModule's ``out_keys`` must name all ``PolicyOutput._fields``).
@@ -97,7 +97,7 @@ class PolicyModule(nn.Module):
         v = bootstrap_velocity(c.v_hat, v_true, boot_mask)  # [N, 3]
         loc = self.actor(proprio, v, c.z_pe)  # [N, 12]
         return PolicyOutput(loc, self.actor.scale(loc), c.v_hat, c.z_p, c.z_e, c.z_pe, c.mu_p, c.sigma_p, c.mu_pe,
-                            c.sigma_pe, c.o_next_hat, c.h_hat, c.eps_p, c.eps_pe, c.extero_features)  # fmt: skip
+                            c.sigma_pe, c.o_next_hat, c.h_hat, c.eps_p, c.eps_pe)  # fmt: skip
 
 
 class BlindPolicyOutput(NamedTuple):

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.quadruped import QuadrupedCfg
+from dwqpp.envs.rewards import RewardCfg
 from dwqpp.envs.terrain import TerrainCfg
 from dwqpp.modules.actor_critic import ActorCriticCfg
 from dwqpp.modules.context import ContextCfg, cpu_context_cfg, dreamwaq_cfg
@@ -65,10 +66,11 @@ class ObsPipelineCfg:
 class TrainCfg:
     """One training run. ``python recipes/dreamwaqpp.py --help`` lists every field."""
 
-    env: QuadrupedCfg = QuadrupedCfg(num_envs=512)
+    env: QuadrupedCfg = QuadrupedCfg(num_envs=512, rewards=RewardCfg(feet_air_time=1.0))
     obs: ObsPipelineCfg = ObsPipelineCfg()
     context: ContextCfg = field(default_factory=cpu_context_cfg)
-    actor_critic: ActorCriticCfg = ActorCriticCfg()
+    actor_critic: ActorCriticCfg = ActorCriticCfg(init_std=0.5, actor_hidden=(256, 128, 64),
+                                                  critic_hidden=(256, 128, 64))   # 2x cheaper update on CPU
     loss: DreamWaQppLossCfg = DreamWaQppLossCfg()
     ppo: PPOCfg = PPOCfg()
     reward_curriculum: RewardCurriculumCfg = RewardCurriculumCfg()
@@ -119,7 +121,8 @@ def smoke_preset() -> TrainCfg:
     """About a minute: few robots, a small terrain, a handful of iterations. For checking an install."""
     terrain = TerrainCfg(num_levels=2, num_cols=4, tile_size=4.0, border_size=1.0, platform_size=1.0)
     return dataclasses.replace(
-        TrainCfg(), env=QuadrupedCfg(num_envs=64, terrain=terrain), iterations=5, checkpoint_every=2,
+        TrainCfg(), env=dataclasses.replace(TrainCfg().env, num_envs=64, terrain=terrain), iterations=5,
+        checkpoint_every=2,
         out_dir="runs/smoke",
     )
 
@@ -127,7 +130,8 @@ def smoke_preset() -> TrainCfg:
 def large_preset() -> TrainCfg:
     """Paper-sized: 4,096 robots, full-width networks (paper widths); for a big machine or a GPU backend."""
     return dataclasses.replace(
-        TrainCfg(), env=QuadrupedCfg(num_envs=4096), context=ContextCfg(), iterations=5000, torch_threads=8,
+        TrainCfg(), env=dataclasses.replace(TrainCfg().env, num_envs=4096), context=ContextCfg(),
+        actor_critic=ActorCriticCfg(init_std=0.5), iterations=5000, torch_threads=8,
         out_dir="runs/large",
     )
 

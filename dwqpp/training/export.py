@@ -53,8 +53,8 @@ def contract(cfg: TrainCfg) -> dict:
         "control_rate_hz": 1.0 / cfg.env.physics.control_dt,
         "pd_rate_hz": 1.0 / cfg.env.physics.timestep,
         "observation": {
-            "proprio_layout": {"omega": [0, 3], "gravity": [3, 6], "command": [6, 9], "joint_pos_minus_default": [9, 21],
-                               "joint_vel": [21, 33], "last_action": [33, 45]},
+            "proprio_layout": {"omega": [0, 3], "gravity": [3, 6], "command": [6, 9],
+                               "joint_pos_minus_default": [9, 21], "joint_vel": [21, 33], "last_action": [33, 45]},
             "scales": {"omega": layout.ANG_VEL_SCALE, "command": list(layout.COMMAND_SCALE),
                        "joint_pos": layout.JOINT_POS_SCALE, "joint_vel": layout.JOINT_VEL_SCALE},
             "history_length": cfg.obs.history.length,
@@ -81,7 +81,8 @@ def export(cfg: TrainCfg, model_state: dict, out_dir: Path, sensor_pose: list[fl
     names = contract(cfg)["inputs"]
     with torch.no_grad():
         scripted = torch.jit.trace(net, inputs, check_trace=False)
-    paths = {"torchscript": out_dir / "policy.pt", "onnx": out_dir / "policy.onnx", "contract": out_dir / "contract.json"}
+    paths = {"torchscript": out_dir / "policy.pt", "onnx": out_dir / "policy.onnx",
+             "contract": out_dir / "contract.json"}
     scripted.save(str(paths["torchscript"]))
     torch.onnx.export(net, inputs, str(paths["onnx"]), input_names=names, output_names=["action"],
                       dynamic_axes={n: {0: "batch"} for n in [*names, "action"]}, opset_version=17, dynamo=False)

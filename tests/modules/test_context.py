@@ -12,6 +12,7 @@ from torch import Tensor, nn
 from dwqpp.modules import (
     VARIANTS,
     ContextCfg,
+    ContextOutput,
     DreamWaQEncoder,
     DreamWaQppEncoder,
     HeightEncoder,
@@ -62,6 +63,8 @@ def test_stored_extero_features_skip_the_pointnet() -> None:
     again = enc(b["proprio_history"], None, None, eps_p=first.eps_p, eps_pe=first.eps_pe, extero_features=stored)
     for a, c in zip(first, again, strict=True):
         torch.testing.assert_close(a, c)
+    with pytest.raises(ValueError, match="extero_features"):
+        enc(b["proprio_history"], None, None)
     again.z_pe.sum().backward()
     assert all(p.grad is None for p in enc.points.parameters())
     assert all(p.grad is not None for p in enc.extero_head.parameters())
@@ -90,12 +93,12 @@ def test_no_memory_reads_only_the_newest_scan() -> None:
     b = batch()
     ref = enc(**b, deterministic=True)
     old = b["memory_points"].clone()
-    old[:, : (K - 1) * P] = torch.randn(6, (K - 1) * P, 3)  # change every scan but the newest (newest last)
+    old[:, P:] = torch.randn(6, (K - 1) * P, 3)  # change every scan but the newest (block 0, newest first)
     assert torch.equal(enc(**{**b, "memory_points": old}, deterministic=True).z_e, ref.z_e)
     pts, mask, age = newest_scan(b["memory_points"], b["memory_mask"], None, K)
-    assert torch.equal(pts, b["memory_points"][:, -P:]) and torch.equal(mask, b["memory_mask"][:, -P:]) and age is None
-    pts0, _, _ = newest_scan(b["memory_points"], b["memory_mask"], None, K, newest_last=False)
-    assert torch.equal(pts0, b["memory_points"][:, :P])
+    assert torch.equal(pts, b["memory_points"][:, :P]) and torch.equal(mask, b["memory_mask"][:, :P]) and age is None
+    pts_last, _, _ = newest_scan(b["memory_points"], b["memory_mask"], None, K, newest_first=False)
+    assert torch.equal(pts_last, b["memory_points"][:, -P:])
 
 
 def test_implicit_memory_depends_on_scan_order() -> None:
@@ -157,7 +160,7 @@ TRAINED = {  # loss -> parameter groups it must reach (all others: no gradient a
 }
 
 
-def _loss(name: str, out: object, h_enc: HeightEncoder, h: Tensor) -> Tensor:
+def _loss(name: str, out: ContextOutput, h_enc: HeightEncoder, h: Tensor) -> Tensor:
     if name == "estimation":
         return out.v_hat.pow(2).mean()
     if name == "vae_p":

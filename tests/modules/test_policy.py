@@ -86,7 +86,9 @@ def test_policy_outputs_and_noise_roundtrip() -> None:
     assert torch.equal(out.loc, again.loc) and out.loc.shape == (6, 12) and out.scale.shape == (6, 12)
     v = torch.where(b["boot_mask"], out.v_hat, b["v_true"])
     torch.testing.assert_close(out.loc, policy.actor(b["proprio"], v, out.z_pe))
-    stored = policy(**b, eps_p=out.eps_p, eps_pe=out.eps_pe, extero_features=out.extero_features.detach())
+    with torch.no_grad():
+        feats = policy.encoder.encode_memory(b["memory_points"], b["memory_mask"])  # stored at rollout time
+    stored = policy(**b, eps_p=out.eps_p, eps_pe=out.eps_pe, extero_features=feats)
     torch.testing.assert_close(stored.loc, out.loc)
     stored.loc.sum().backward()
     assert all(p.grad is None for p in policy.encoder.points.parameters())
@@ -111,7 +113,7 @@ def test_blind_policy() -> None:
 
 
 @pytest.mark.parametrize("variant", ["full", "implicit_memory"])
-def test_deployed_policy_traces_and_exports_to_onnx(variant: str) -> None:
+def test_deployed_policy_traces_and_exports(variant: str) -> None:
     onnxruntime = pytest.importorskip("onnxruntime")
     torch.manual_seed(0)
     enc = DreamWaQppEncoder(tiny(variant))
@@ -126,6 +128,9 @@ def test_deployed_policy_traces_and_exports_to_onnx(variant: str) -> None:
         other = policy_inputs(n=5, seed=7)  # another batch size and content through the traced graph
         other_args = (other["proprio"], other["proprio_history"], other["memory_points"], other["memory_mask"])
         torch.testing.assert_close(traced(*other_args), deployed(*other_args))
+        n = torch.export.Dim("N", min=2)
+        exported = torch.export.export(deployed, args, dynamic_shapes=tuple({0: n} for _ in args))
+        torch.testing.assert_close(exported.module()(*other_args), deployed(*other_args))
         buf = io.BytesIO()
         names = ["proprio", "proprio_history", "memory_points", "memory_mask"]
         torch.onnx.export(deployed, args, buf, dynamo=False, input_names=names, output_names=["action"],
