@@ -1,7 +1,7 @@
 """Per-robot terrain box slots: each simulation carries only the terrain boxes near its robot.
 
 MuJoCo's broadphase sweeps every world geom for every robot and substep; with the ~1,900 stair and obstacle boxes of
-the training grid that alone doubled the physics cost. Each of the N simulations instead owns ``K`` box geoms whose
+the training grid that alone doubled the physics cost. Each of the N simulations instead owns ``K`` (32) box geoms whose
 per-simulation ``geom_pos`` / ``geom_size`` (``Batch.expand``) the env rewrites with the K boxes nearest its robot
 whenever the robot has moved more than ``refresh`` from the centre of its last selection. Boxes within
 ``window - refresh`` of the robot are therefore always present (asserted in ``tests/envs/test_box_slots.py``).
@@ -21,9 +21,9 @@ PARK_DEPTH = -100.0  # z of an unused slot [m]: far below any terrain
 class BoxSlotCfg:
     """K slots per robot, filled from a square window around it."""
 
-    slots: int = 64                    # K box geoms per simulation
-    window: float = 3.0                # half-size of the selection square [m]
-    refresh: float = 1.0               # reselect after the robot moved this far [m]
+    slots: int = 32                    # K box geoms per simulation (benchmarks/sim_throughput.py)
+    window: float = 2.5                # half-size of the selection square [m]
+    refresh: float = 0.75              # reselect after the robot moved this far [m]
 
     def __post_init__(self) -> None:
         if not (1 <= self.slots <= 1024):

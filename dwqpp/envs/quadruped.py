@@ -255,6 +255,12 @@ class QuadrupedEnv(EnvBase):
             self._scan(ids)
         self._first_reset = False
 
+    def teleport(self, ids: Tensor, qpos: Tensor, qvel: Tensor | None = None) -> None:
+        """Put robots ``ids`` in state (qpos [n, nq], qvel [n, nv]) now, with their terrain boxes (tests, evaluation)."""
+        qvel = torch.zeros(ids.numel(), self.model.nv) if qvel is None else qvel
+        self.sim.reset(ids, qpos, qvel)
+        self._refresh_boxes(ids, qpos[:, :2])
+
     def _refresh_boxes(self, ids: Tensor, xy: Tensor) -> None:
         """Give robots ``ids`` the terrain boxes around ``xy`` [n, 2] (box_slots.py)."""
         slots = self.cfg.box_slots
@@ -305,14 +311,15 @@ class QuadrupedEnv(EnvBase):
         self.last_actions.copy_(self.actions)
         self.actions.copy_(a)
         targets = self._q0 + cfg.robot.action_scale * a
+        if cfg.box_slots is not None:                       # the boxes around where each robot starts this step
+            xy0 = self.sim.qpos()[:, :2]
+            moved = ((xy0 - self._slot_xy).abs().amax(-1) > cfg.box_slots.refresh).nonzero().squeeze(-1)
+            if moved.numel():
+                self._refresh_boxes(moved, xy0[moved])
         qpos_s, qvel_s, blown = self.sim.step(targets)                               # [N, S, nq], [N, S, nv], [N]
         blown = blown | bad_action
         self.episode_step += 1
         qpos, qvel = qpos_s[:, -1], qvel_s[:, -1]
-        if cfg.box_slots is not None:
-            moved = ((qpos[:, :2] - self._slot_xy).abs().amax(-1) > cfg.box_slots.refresh).nonzero().squeeze(-1)
-            if moved.numel():
-                self._refresh_boxes(moved, qpos[moved, :2])
         v, omega, g, _ = base_state(qpos, qvel)
         qd = qvel[:, self._jv]
         tau = self.sim.actuator_force()

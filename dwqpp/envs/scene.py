@@ -90,6 +90,10 @@ def build_scene(robot: RobotSpec, terrain: TerrainData, physics: PhysicsCfg,
             arena.worldbody.add("geom", name=f"terrain_box{i}", type="box", pos=[cx, cy, cz], size=[hx, hy, hz],
                                 **common)
     else:
+        # the world body's bounding-volume hierarchy is built at compile time from the placeholder poses; with
+        # per-simulation box poses it would prune real contacts (the trunk's box and head were missed), so the
+        # midphase is off and every world geom goes through the broadphase
+        arena.option.flag.midphase = "disable"
         for i in range(box_slots):
             arena.worldbody.add("geom", name=f"terrain_slot{i}", type="box", pos=[0, 0, -100.0 - i],
                                 size=[0.01, 0.01, 0.01], **common)

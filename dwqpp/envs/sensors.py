@@ -22,7 +22,7 @@ class SensorCfg:
 
     kind: str = "depth_camera"
     rows: int = 4                      # vertical rays (depth camera) / laser channels (LiDAR)
-    cols: int = 8                      # horizontal rays / azimuth steps (P = 32: benchmarks/inference.py sweep)
+    cols: int = 4                      # horizontal rays / azimuth steps (P = 16: benchmarks/inference.py sweep)
     hfov_deg: float = 87.0             # depth camera horizontal field of view [deg]
     vfov_deg: float = 58.0             # vertical field of view [deg]; LiDARs: total vertical span
     max_range: float = 3.0             # rays longer than this are misses [m]

@@ -33,6 +33,8 @@ from torch import Tensor
 from dwqpp.envs.terrain_tiles import KINDS, TileGeom, TileParams, build_tile
 
 NO_BOX = -1.0e3  # box_raster value where no box covers a cell [m]: finite, below any surface
+GROUND_BOX_KINDS = ("flat", "discrete", "stairs_down", "linear_stairs")  # ground at z = 0 made of one box per tile
+GROUND_DEPTH = -0.5  # heightfield under a ground box [m]
 
 DEFAULT_TYPES = ("flat", "rough", "slope_up", "slope_down", "stairs_up", "stairs_down", "discrete", "gap")
 DEFAULT_PROPORTIONS = (0.0625, 0.125, 0.125, 0.125, 0.1875, 0.1875, 0.125, 0.0625)  # 1,2,2,2,3,3,2,1 of 16 columns
@@ -201,6 +203,12 @@ def _assemble(grid: list[list[TileParams]], n: int, border: int, res: float, rng
             hf[oi : oi + n + 1, oj : oj + n + 1] = g.heights  # shared edge vertices: the later tile wins
             cells.append(g.cells + np.array([oi, oi, oj, oj]))
             tops.append(g.tops)
+            if p.kind in GROUND_BOX_KINDS and n > 2:
+                # flat ground as one box (top z = 0) over a hidden heightfield: box-sphere contacts cost about half
+                # of heightfield-sphere ones; the tile's edge vertices keep their height for the neighbours
+                hf[oi + 1 : oi + n, oj + 1 : oj + n] = np.minimum(hf[oi + 1 : oi + n, oj + 1 : oj + n], GROUND_DEPTH)
+                cells.append(np.array([[oi, oi + n, oj, oj + n]]))
+                tops.append(np.array([0.0]))
     cell = np.concatenate(cells).reshape(-1, 4)  # [M, 4] global half-open cell ranges
     top = np.concatenate(tops)  # [M]
     bottom = np.array([hf[a0 : a1 + 1, b0 : b1 + 1].min() for a0, a1, b0, b1 in cell])  # [M] rests on the hfield

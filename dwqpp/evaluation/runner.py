@@ -14,7 +14,7 @@ from dwqpp.envs import layout
 from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.rotations import yaw_of
 from dwqpp.envs.sensors import SensorCfg
-from dwqpp.envs.terrain import single_tile_terrain
+from dwqpp.envs.terrain import TerrainCfg, single_tile_terrain
 from dwqpp.evaluation import metrics as M
 from dwqpp.evaluation.scenarios import Scenario
 from dwqpp.training.build import make_agent, make_env
@@ -47,10 +47,11 @@ def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int):
     sensor = cfg.env.sensor if sc.sensor == cfg.env.sensor.kind else _swap_sensor(cfg.env.sensor, sc.sensor)
     env_cfg = dataclasses.replace(cfg.env, num_envs=num_robots, commands=cmd, curriculum=False, max_init_level=0,
                                   episode_length_s=sc.seconds + 5.0, spawn_xy=0.0, spawn_yaw=0.0, sensor=sensor,
-                                  spawn_line=0.4 * cfg.env.terrain.tile_size / 2,
+                                  spawn_line=0.4 * sc.tile_size / 2,
                                   randomization=dataclasses.replace(cfg.env.randomization, push_vel=0.0))
     cfg = dataclasses.replace(cfg, env=env_cfg)
-    terrain = single_tile_terrain(sc.tile, rng=np.random.default_rng(seed))
+    terrain = single_tile_terrain(sc.tile, cfg=TerrainCfg(num_levels=1, num_cols=1, tile_size=sc.tile_size),
+                                  rng=np.random.default_rng(seed))
     extra = []
     if sc.failure != "none" and not cfg.blind:
         extra = [ExteroFailure(FailureCfg(mode=sc.failure), generator=torch.Generator().manual_seed(seed + 5))]

@@ -22,6 +22,7 @@ class Scenario:
     goal_seconds: float = 10.0         # the goal must be reached within this time [s]
     failure: str = "none"              # exteroception failure mode (transforms/failures.py) or "none"
     sensor: str = "depth_camera"       # sensor swap: depth_camera | spinning_lidar | livox
+    tile_size: float = 16.0            # one square tile, the robots start at its centre [m]
 
     def __post_init__(self) -> None:
         if not (0.0 <= self.vx <= 3.0):
@@ -50,8 +51,10 @@ def stairs_hard() -> Scenario:
 
 
 def _continuous(name: str, rise: float) -> Scenario:
-    tile = TileParams(kind="linear_stairs", step_rise=rise, step_run=0.3, num_steps=10, start_offset=1.0)
-    return Scenario(name=name, tile=tile, vx=0.6, seconds=20.0, goal_x=tile.start_offset + 9 * 0.3 + 0.15)
+    """23 steps (6.9 m of flight) on a 16 m tile; success = on the last stair within the 20 s."""
+    tile = TileParams(kind="linear_stairs", step_rise=rise, step_run=0.3, num_steps=23, start_offset=1.0)
+    return Scenario(name=name, tile=tile, vx=0.6, seconds=20.0, goal_x=tile.start_offset + 22 * 0.3 + 0.15,
+                    goal_seconds=20.0)
 
 
 def discrete() -> Scenario:

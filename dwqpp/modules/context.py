@@ -116,6 +116,8 @@ def cpu_context_cfg(variant: str = "full") -> ContextCfg:
         fusion_hidden=64,
         fusion_channel_hidden=16,
         point_widths=(16, 32),
+        height_decoder_hidden=(128,),
+        height_encoder_hidden=(128,),
     )
 
 

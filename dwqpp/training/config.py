@@ -29,6 +29,8 @@ class PPOCfg:
     steps_per_env: int = 24          # T, rollout length per iteration
     epochs: int = 5
     minibatches: int = 4
+    chunk: int = 1024                # minibatches are processed in sub-batches of this size (gradient accumulation):
+                                     # the PointNet's activations then stay in cache (about 1.4x faster on CPU)
     lr: float = 1e-3
     desired_kl: float = 0.01         # adaptive learning rate on the approximate KL; 0 keeps lr fixed
     gamma: float = 0.99
@@ -36,7 +38,7 @@ class PPOCfg:
     max_grad_norm: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in ("steps_per_env", "epochs", "minibatches"):
+        for name in ("steps_per_env", "epochs", "minibatches", "chunk"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
         if not (0.0 < self.lr <= 1.0):

@@ -120,21 +120,28 @@ class Trainer:
         for _ in range(ppo.epochs):
             perm = torch.randperm(n, generator=self.shuffle)
             for k in range(ppo.minibatches):
-                td = flat[perm[k * mb:(k + 1) * mb]]
-                out = self.loss(td)
-                total = sum_losses(out)
-                if not torch.isfinite(total):                                 # never step on a non-finite loss
+                idx = perm[k * mb:(k + 1) * mb]
+                self.optim.zero_grad(set_to_none=True)
+                parts, finite = [], True
+                for c in range(0, idx.numel(), ppo.chunk):                    # gradient accumulation
+                    sub = idx[c:c + ppo.chunk]
+                    out = self.loss(flat[sub])
+                    total = sum_losses(out)
+                    if not torch.isfinite(total):                             # never step on a non-finite loss
+                        finite = False
+                        break
+                    (total * (sub.numel() / idx.numel())).backward()
+                    parts.append((sub.numel() / idx.numel(), out))
+                if not finite:
                     skipped += 1
                     continue
-                self.optim.zero_grad(set_to_none=True)
-                total.backward()
                 torch.nn.utils.clip_grad_norm_(self.params, ppo.max_grad_norm)
                 self.optim.step()
-                kl = float(out.get("kl_gauss", out.get("kl_approx", torch.tensor(0.0))))
+                kl = sum(w * float(o.get("kl_gauss", o.get("kl_approx", torch.tensor(0.0)))) for w, o in parts)
                 self._adapt_lr(kl)
                 for key in METRICS:
-                    if key in out.keys():
-                        sums[key] = sums.get(key, 0.0) + float(out[key].detach())
+                    if key in parts[0][1].keys():
+                        sums[key] = sums.get(key, 0.0) + sum(w * float(o[key].detach()) for w, o in parts)
                 count += 1
         means = {k: v / max(count, 1) for k, v in sums.items()}
         sched = self.loss.end_of_iteration(recon_p=means.get("recon_p"), recon_e=means.get("recon_e"),

@@ -9,12 +9,15 @@ from hypothesis import strategies as st
 
 from dwqpp.envs.quadruped import QuadrupedCfg, QuadrupedEnv
 from dwqpp.envs.raycast import raycast_height_function
+from dwqpp.envs.sensors import SensorCfg
 from dwqpp.envs.terrain import TerrainCfg
 
 
 def test_heightmap_rays_match_mujoco_rays() -> None:
     terrain = TerrainCfg(num_levels=3, num_cols=8, tile_size=4.0, border_size=1.0, platform_size=1.0)
-    env = QuadrupedEnv(QuadrupedCfg(num_envs=24, terrain=terrain, nthread=1, max_init_level=2), seed=0)
+    sensor = SensorCfg(rows=8, cols=12)                       # a dense pattern: better statistics
+    env = QuadrupedEnv(QuadrupedCfg(num_envs=24, terrain=terrain, nthread=1, max_init_level=2, sensor=sensor,
+                                    box_slots=None), seed=0)   # every box in MuJoCo's model, as the reference
     env.reset()
     ids = torch.arange(24)
     site = env.index.camera_site

@@ -189,7 +189,11 @@ def test_slope_angle_and_gap_width(d: float) -> None:
 def test_difficulty_monotone(kind: str) -> None:
     def peak(d: float) -> float:  # same seed: same layout, heights scale with d
         data = single_tile_terrain(kind, difficulty=d, rng=np.random.default_rng(7))
-        return float(max(np.abs(data.hfield).max(), np.abs(data.boxes[:, 2] + data.boxes[:, 5]).max(initial=0.0)))
+        x0, y0 = data.origin
+        n = data.hfield.shape
+        gx, gy = np.meshgrid(x0 + (np.arange(n[0] - 1) + 0.5) * data.resolution,
+                             y0 + (np.arange(n[1] - 1) + 0.5) * data.resolution, indexing="ij")
+        return float(np.abs(height_at(data, np.stack([gx, gy], -1))).max())   # the surface, not hidden ground
 
     peaks = [peak(d) for d in np.linspace(0.0, 1.0, 5)]
     assert all(a <= b + 1e-6 for a, b in itertools.pairwise(peaks)) and peaks[-1] > peaks[0]
@@ -197,7 +201,8 @@ def test_difficulty_monotone(kind: str) -> None:
 
 def test_discrete_obstacles_in_range_and_clear_of_platform() -> None:
     data = single_tile_terrain("discrete", difficulty=1.0, rng=np.random.default_rng(1))
-    tops = data.boxes[:, 2] + data.boxes[:, 5]
+    obstacles = data.boxes[data.boxes[:, 3] < data.tile_size / 2 - 1e-6]           # minus the ground box
+    tops = obstacles[:, 2] + obstacles[:, 5]
     assert len(tops) == 20 and (tops >= 0.05 - 1e-6).all() and (tops <= 0.25 + 1e-6).all()
     cx, cy, cz = data.tile_origins[0, 0]
     assert cz == 0.0 and height_at(data, np.array([[cx + 1.45, cy - 1.45], [cx, cy]])).max() == 0.0
@@ -219,7 +224,8 @@ def test_mujoco_hfield_layout_and_flat_case() -> None:
     assert elev.min() == 0.0 and elev.max() == 1.0
     c, r = 7, 3  # MuJoCo vertex (row r along y, col c along x) reproduces hfield[c, r]
     assert pos[2] + elev[r, c] * size[2] == pytest.approx(float(data.hfield[c, r]), abs=1e-5)
-    flat = single_tile_terrain("flat", rng=np.random.default_rng())
+    flat = single_tile_terrain("rough", difficulty=0.0, cfg=TerrainCfg(num_levels=1, num_cols=1, rough_height=(0, 0)),
+                               rng=np.random.default_rng())                  # an all-zero heightfield
     felev, fsize, _ = mujoco_hfield(flat)
     assert (felev == 0.0).all() and fsize[2] > 0.0
 

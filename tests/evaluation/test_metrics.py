@@ -44,9 +44,9 @@ def test_robot_held_still_fails_and_teleported_robot_succeeds() -> None:
         steps["t"] += 1
         if steps["t"] == 20:                             # robot 1 jumps onto the top of the flight, standing
             qpos = base.sim.qpos().clone()
-            qpos[1, 0] += sc.goal_x + 0.3
+            qpos[1, 0] += sc.goal_x + 0.1
             qpos[1, 2] = base.terrain_height(qpos[1:2, :2])[0] + base.cfg.robot.spawn_height
-            base.sim.reset(torch.tensor([1]), qpos[1:2], torch.zeros(1, base.model.nv))
+            base.teleport(torch.tensor([1]), qpos[1:2])
         return zero_policy(td)
 
     out = run_scenario(CFG, teleport, sc, num_robots=2, env=env)["per_robot"]
@@ -67,7 +67,7 @@ def test_calf_collisions_counted_on_a_planted_contact() -> None:
             qpos = base.sim.qpos().clone()
             qpos[0, 2] = base.terrain_height(qpos[0:1, :2])[0] + 0.06
             qpos[0, base._jq] = torch.tensor([0.0, 1.2, -2.7] * 4)
-            base.sim.reset(torch.tensor([0]), qpos[0:1], torch.zeros(1, base.model.nv))
+            base.teleport(torch.tensor([0]), qpos[0:1])
         return zero_policy(td)
 
     out = run_scenario(CFG, kneel, sc, num_robots=2, env=env)["per_robot"]
