@@ -18,6 +18,8 @@ import numpy as np
 import torch
 from mujoco import batch as mjbatch
 
+from dwqpp.envs.backend import MujocoBatchBackend
+from dwqpp.envs.box_slots import select_boxes
 from dwqpp.envs.quadruped import QuadrupedCfg, QuadrupedEnv
 from dwqpp.envs.terrain import TerrainCfg
 
@@ -49,20 +51,36 @@ def time_env(env: QuadrupedEnv, acts: torch.Tensor, warmup: int) -> float:
 
 
 def time_ceiling(env: QuadrupedEnv, acts: torch.Tensor, warmup: int, nthread: int) -> float:
-    """The same model and states, stepped natively with nothing else."""
+    """The same model, per-robot model fields (boxes, randomization) and states, stepped natively with nothing else.
+
+    Both native entry points are timed (``Batch.step`` and ``Batch.rollout`` without records) and the faster one is
+    the ceiling.
+    """
     n = env.batch_size[0]
-    b = mjbatch.Batch(env.model, n, nthread=nthread, persistent=True)
-    b.bind("qpos")[:] = env.sim.qpos().double().numpy()
-    b.forward()
-    ctrl = b.bind("ctrl")
-    q0 = np.asarray(env.cfg.robot.default_pose)
-    act_ids = env.index.actuators
-    for i in range(acts.shape[0]):
-        if i == warmup:
-            t0 = time.perf_counter()
-        ctrl[:, act_ids] = q0 + env.cfg.robot.action_scale * acts[i].double().numpy()
-        b.step(nstep=env.cfg.physics.substeps)
-    return (acts.shape[0] - warmup) * n / (time.perf_counter() - t0)
+    best = 0.0
+    for mode in ("step", "rollout"):
+        b = mjbatch.Batch(env.model, n, nthread=nthread, persistent=True)
+        for field in ("geom_pos", "geom_size", "geom_aabb", "geom_rbound", "body_mass", "body_ipos",
+                      "actuator_gainprm", "actuator_biasprm", "geom_friction"):
+            src = env.sim.batch.expanded(field)
+            if src is not None:
+                b.expand(field)[:] = src
+        b.set_const()
+        b.bind("qpos")[:] = env.sim.qpos().double().numpy()
+        b.forward()
+        ctrl = b.bind("ctrl")
+        q0 = np.asarray(env.cfg.robot.default_pose)
+        act_ids = env.index.actuators
+        for i in range(acts.shape[0]):
+            if i == warmup:
+                t0 = time.perf_counter()
+            ctrl[:, act_ids] = q0 + env.cfg.robot.action_scale * acts[i].double().numpy()
+            if mode == "step":
+                b.step(nstep=env.cfg.physics.substeps)
+            else:
+                b.rollout(env.cfg.physics.substeps, record=())
+        best = max(best, (acts.shape[0] - warmup) * n / (time.perf_counter() - t0))
+    return best
 
 
 def per_kind_cost(env: QuadrupedEnv, robots: int = 64, steps: int = 40) -> dict[str, float]:
@@ -72,7 +90,9 @@ def per_kind_cost(env: QuadrupedEnv, robots: int = 64, steps: int = 40) -> dict[
     g = torch.Generator().manual_seed(0)
     for kind in sorted(set(t.tile_types)):
         cols = [c for c, k in enumerate(t.tile_types) if k == kind]
-        b = mjbatch.Batch(env.model, robots, nthread=1, persistent=True)
+        sim = MujocoBatchBackend(env.model, env.index, robots, env.cfg.physics.substeps, 1, env.cfg.robot.kp,
+                                 env.cfg.robot.kd)
+        b = sim.batch
         qpos = b.bind("qpos")
         qpos[:] = env.model.qpos0
         lv = torch.randint(0, t.num_levels, (robots,), generator=g)
@@ -81,6 +101,9 @@ def per_kind_cost(env: QuadrupedEnv, robots: int = 64, steps: int = 40) -> dict[
         qpos[:, :2] = xy.double().numpy()
         qpos[:, 2] = env.terrain_height(xy).double().numpy() + env.cfg.robot.spawn_height
         qpos[:, env.index.joint_qpos] = env.cfg.robot.default_pose
+        if env.cfg.box_slots is not None:                  # each robot gets the terrain boxes around it
+            c, h, _ = select_boxes(env._boxes, xy, env.cfg.box_slots.window, env.cfg.box_slots.slots)
+            sim.set_boxes(torch.arange(robots), c, h)
         b.forward()
         ctrl = b.bind("ctrl")
         acts = actions(robots, steps, seed=1)

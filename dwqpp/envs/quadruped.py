@@ -256,7 +256,7 @@ class QuadrupedEnv(EnvBase):
         self._first_reset = False
 
     def teleport(self, ids: Tensor, qpos: Tensor, qvel: Tensor | None = None) -> None:
-        """Put robots ``ids`` in state (qpos [n, nq], qvel [n, nv]) now, with their terrain boxes (tests, evaluation)."""
+        """Put robots ``ids`` in state qpos [n, nq], qvel [n, nv] now, with their terrain boxes (tests, evaluation)."""
         qvel = torch.zeros(ids.numel(), self.model.nv) if qvel is None else qvel
         self.sim.reset(ids, qpos, qvel)
         self._refresh_boxes(ids, qpos[:, :2])

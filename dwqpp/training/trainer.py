@@ -28,6 +28,7 @@ from dwqpp.objectives.reward_curriculum import RewardCurriculum
 from dwqpp.training.build import make_agent, make_env
 from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
 from dwqpp.training.config import TrainCfg
+from dwqpp.training.curve import plot_learning_curve
 
 METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_return", "episode_length",
            "track_err_xy", "terrain_level", "falls", "nonfinite_resets", "lr", "beta_p", "beta_e", "p_boot",
@@ -104,6 +105,8 @@ class Trainer:
         finally:
             bar.close()
             collector.shutdown()
+        if (self.out / "metrics.csv").exists():
+            plot_learning_curve(self.out / "metrics.csv", self.out / "learning_curve.png")
         return rows
 
     # ------------------------------------------------------------------------------------------------ one update

@@ -1,0 +1,34 @@
+"""Learning-curve plot of a run's ``metrics.csv``."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+PANELS = (("reward_per_step", "reward / step"), ("track_err_xy", "xy tracking error [m/s]"),
+          ("episode_length", "episode length [steps]"), ("terrain_level", "terrain level"))
+
+
+def plot_learning_curve(metrics_csv: Path, png: Path) -> None:
+    """Four panels against wall time [min]: reward per step, tracking error, episode length, terrain level."""
+    with Path(metrics_csv).open() as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise ValueError(f"{metrics_csv} has no rows")
+    t = [float(r["wall_s"]) / 60 for r in rows]
+    fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
+    for ax, (key, label) in zip(axes.ravel(), PANELS, strict=True):
+        ax.plot(t, [float(r[key]) if r[key] not in ("", "nan") else float("nan") for r in rows], lw=1)
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    for ax in axes[-1]:
+        ax.set_xlabel("wall time [min]")
+    fig.suptitle(f"{Path(metrics_csv).parent.name}: {rows[-1]['iteration']} iterations, {rows[-1]['frames']} frames")
+    fig.tight_layout()
+    fig.savefig(png, dpi=110)
+    plt.close(fig)
