@@ -60,7 +60,8 @@ class ObsPipelineCfg:
     history: HistoryCfg = HistoryCfg()
     sensor_bias: SensorBiasCfg = SensorBiasCfg()
     point_noise: PointNoiseCfg = PointNoiseCfg()
-    memory: MemoryCfg = MemoryCfg(velocity_key="v_hat")     # Eq. 3 integrates the estimator's velocity
+    memory: MemoryCfg = MemoryCfg(velocity_key="v_hat",    # Eq. 3 integrates the estimator's velocity; without a
+                                  fallback_velocity_key="base_lin_vel")   # policy (scripted runs) ground truth
     roll_drop: RollDropCfg = RollDropCfg()
 
 

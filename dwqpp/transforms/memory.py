@@ -29,6 +29,7 @@ class MemoryCfg:
     num_scans: int = 5                              # K, scans kept (10 Hz sensor, 50 Hz control)
     dt: float = 0.02                                # control period [s], Euler step of Eq. 3
     velocity_key: str = layout.BASE_LIN_VEL         # body-frame velocity v_t [m/s]: ground truth, "v_hat", any mix
+    fallback_velocity_key: str | None = None        # used when velocity_key is absent (e.g. no policy wrote v_hat)
     quat_key: str = layout.IMU_QUAT                 # IMU orientation, world frame (w, x, y, z)
     points_key: str = layout.POINTS
     mask_key: str = layout.POINTS_MASK
@@ -201,9 +202,11 @@ class ExteroceptiveMemory(ObsTransform):
         v = next_tensordict.get(c.velocity_key, None)
         if v is None:
             v = tensordict.get(c.velocity_key, None)
+        if v is None and c.fallback_velocity_key is not None:
+            v = next_tensordict.get(c.fallback_velocity_key, None)
         if v is None:
             raise KeyError(f"ExteroceptiveMemory: velocity_key {c.velocity_key!r} is neither in the step output "
-                           "nor in the input tensordict")
+                           "nor in the input tensordict (set fallback_velocity_key to run without a policy)")
         self._store(memory_step(self.state, next_tensordict.get(c.points_key), next_tensordict.get(c.mask_key),
                                 next_tensordict.get(c.age_key) == 0, next_tensordict.get(c.quat_key), v, c.dt))
         return self._write(next_tensordict)
