@@ -94,3 +94,45 @@ def test_killed_run_resumes_from_its_last_checkpoint(tmp_path: Path) -> None:
     assert its[-(6 - k):] == list(range(k + 1, 7))                   # the resumed run continued at k + 1
     assert final["reward_curriculum"]["iteration"].item() == 6       # the Eq. 15 schedule kept counting
     assert final["frames"] == 6 * 32 * 16
+
+
+@pytest.fixture(scope="module")
+def tiny_checkpoint(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("tiny")
+    res = run("dreamwaqpp.py", *TINY, "--iterations", "1", "--out-dir", str(out))
+    assert res.returncode == 0, res.stderr[-3000:]
+    return out / "checkpoint.pt"
+
+
+def test_export_onnx_reproduces_pytorch(tiny_checkpoint: Path, tmp_path: Path) -> None:
+    res = run("export.py", str(tiny_checkpoint), "--out-dir", str(tmp_path), "--tolerance", "1e-5")
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    assert {p.name for p in tmp_path.iterdir()} >= {"policy.pt", "policy.onnx", "contract.json"}
+    err = float(res.stdout.split("max |action difference| = ")[1].split()[0])
+    assert err < 1e-5
+    scripted = torch.jit.load(str(tmp_path / "policy.pt"))
+    assert scripted(torch.zeros(2, 45), torch.zeros(2, 5, 45), torch.zeros(2, 80, 3),
+                    torch.ones(2, 80, dtype=torch.bool)).shape == (2, 12)
+
+
+def test_play_writes_a_rerun_recording(tiny_checkpoint: Path, tmp_path: Path) -> None:
+    rrd = tmp_path / "play.rrd"
+    res = run("play.py", str(tiny_checkpoint), "--terrain", "linear_stairs", "--seconds", "0.5", "--num-robots", "2",
+              "--out", str(rrd))
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert rrd.stat().st_size > 10_000
+
+
+def test_evaluate_writes_report(tiny_checkpoint: Path, tmp_path: Path) -> None:
+    res = run("evaluate.py", str(tiny_checkpoint), str(tiny_checkpoint), "--names", "a", "b", "--sets", "locomotion",
+              "--robots", "2", "--out-dir", str(tmp_path))
+    assert res.returncode == 0, res.stderr[-3000:]
+    report = (tmp_path / "report.md").read_text()
+    assert "| a |" in report and "| b |" in report and (tmp_path / "results.json").exists()
+
+
+def test_bad_input_is_refused_before_any_work(tmp_path: Path) -> None:
+    res = run("dreamwaqpp.py", "--env.num-envs", "0", "--out-dir", str(tmp_path / "x"))
+    assert res.returncode != 0 and "num_envs" in res.stderr
+    res = run("play.py", str(tmp_path / "missing.pt"))
+    assert res.returncode != 0 and "does not exist" in res.stderr
