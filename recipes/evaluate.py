@@ -7,7 +7,8 @@ Sets: ``locomotion`` (flat, rough: falls and tracking), ``stair_sweep`` (success
 ``ablation`` (stairs-easy, stairs-hard, discrete, 20 s), ``stairs_10_15`` (10 and 15 cm stairs), ``estimation``
 (stairs with rises in [0.1, 0.3] m at 0.5 m/s for 5 s), ``failures`` (white noise, missing, frozen, calibration
 error on 10 cm stairs), ``sensor_swap`` (spinning and non-repetitive LiDAR patterns, zero-shot). Deterministic for a
-seed. The paper uses 1,000 robots; the default (64) finishes in minutes on 2 cores.
+seed. The paper uses 1,000 robots; the default (64) finishes in minutes on 2 cores. ``--latent`` adds the latent
+analysis: PaCMAP embeddings of z^p, z^e, z^pe per terrain, z^p-z^e correlation heatmaps, latent modulation.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ import torch
 from tqdm import tqdm
 
 from dwqpp.evaluation import scenarios as S
+from dwqpp.evaluation.latent_report import analyze_latents
 from dwqpp.evaluation.report import markdown, plot_success_vs_rise, write_json
 from dwqpp.evaluation.runner import checkpoint_policy, run_scenario
 from dwqpp.training.checkpoint import load_policy_state
@@ -47,6 +49,7 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--torch-threads", type=int, default=1)
     p.add_argument("--out-dir", type=Path, default=Path("eval"))
+    p.add_argument("--latent", action="store_true", help="also the latent analysis (PaCMAP, correlation, modulation)")
     a = p.parse_args()
     if not 1 <= a.robots <= 4096:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
@@ -67,6 +70,13 @@ def main() -> None:
         cfg, policy = cache[name]
         res = run_scenario(cfg, policy, sc, num_robots=a.robots, seed=a.seed)
         results["checkpoints"].setdefault(name, {})[sc.name] = res["summary"]
+    if a.latent:
+        for name, ckpt in zip(names, a.checkpoints, strict=True):
+            state, cfg = load_policy_state(ckpt)
+            sub = a.out_dir / f"latent_{name}"
+            sub.mkdir(exist_ok=True)
+            results.setdefault("latent", {})[name] = analyze_latents(cfg, state, robots=min(a.robots, 64),
+                                                                     seed=a.seed, out_dir=sub)
     write_json(results, a.out_dir / "results.json")
     command = "python recipes/evaluate.py " + " ".join(sys.argv[1:])
     (a.out_dir / "report.md").write_text(markdown(results, command))

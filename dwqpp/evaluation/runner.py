@@ -37,6 +37,7 @@ def checkpoint_policy(cfg: TrainCfg, model_state: dict) -> Policy:
         td["action"] = td["loc"]
         return td
 
+    act.agent = agent                                   # type: ignore[attr-defined]  # the latent analysis hooks it
     return act
 
 
@@ -69,21 +70,37 @@ def _swap_sensor(s: SensorCfg, kind: str) -> SensorCfg:
 
 @torch.no_grad()
 def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int, seed: int = 0,
-                 env=None) -> dict:
-    """Simulate ``sc`` for N robots; returns per-robot metric tensors and their summary."""
+                 env=None, keep_records: bool = False) -> dict:
+    """Simulate ``sc`` for N robots; returns per-robot metric tensors and their summary.
+
+    With ``keep_records`` the raw [T, N, ...] records are returned too, with the latents (``z_p``, ``z_e``,
+    ``z_pe`` when the policy writes them) and the feet (height above the terrain, contact) for gait analysis.
+    """
     env = env if env is not None else scenario_env(cfg, sc, num_robots, seed)
     base = env.base_env
     td = env.reset()                                     # robots on a line across the tile (spawn_line), facing +x
+    if sc.vx_max is not None:
+        base.commands[:, 0] = torch.linspace(sc.vx, sc.vx_max, num_robots)
+        td[layout.COMMAND_KEY] = base.commands.clone()
     x0 = base.sim.qpos()[:, 0].clone()
     steps = round(sc.seconds / base.dt)
     rec: dict[str, list[torch.Tensor]] = {k: [] for k in ("x", "term", "cmd", "v", "v_hat", "calf", "dist",
-                                                           "h", "h_hat")}
+                                                           "h", "h_hat", "z_p", "z_e", "z_pe", "foot_h",
+                                                           "foot_contact")}
     for _ in range(steps):
         yaw = yaw_of(base.sim.qpos()[:, 3:7])
         base.commands[:, 2] = (-0.5 * torch.atan2(yaw.sin(), yaw.cos())).clamp(-1.0, 1.0)   # hold heading +x
         td = policy(td)
+        if keep_records:
+            for k in ("z_p", "z_e", "z_pe"):
+                if k in td.keys():
+                    rec[k].append(td[k].clone())
         td = env.step(td)
         nxt = td["next"]
+        if keep_records:
+            feet = base.sim.site_pos()[:, base.index.foot_sites]                        # [N, 4, 3]
+            rec["foot_h"].append(feet[..., 2] - base.terrain_height(feet[..., :2]))
+            rec["foot_contact"].append(base.sim.sensordata()[:, base.index.sensor_foot] > 0)
         rec["x"].append(base.sim.qpos()[:, 0] - x0)
         rec["term"].append(nxt["terminated"][:, 0].clone())
         rec["cmd"].append(nxt[layout.COMMAND_KEY][:, :2].clone())
@@ -95,8 +112,11 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
         rec["h_hat"].append(td["h_hat"].clone() if "h_hat" in td.keys() else torch.full_like(td[layout.HEIGHT_SCAN],
                                                                                              math.nan))
         td = nxt
-    r = {k: torch.stack(v) for k, v in rec.items()}                    # [T, N, ...]
-    return summarize(sc, r, base.dt)
+    r = {k: torch.stack(v) for k, v in rec.items() if v}               # [T, N, ...]
+    out = summarize(sc, r, base.dt)
+    if keep_records:
+        out["records"] = r
+    return out
 
 
 def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:

@@ -17,6 +17,7 @@ class Scenario:
     name: str
     tile: TileParams
     vx: float = 0.6                    # commanded forward speed [m/s]
+    vx_max: float | None = None        # robots get vx spread evenly over [vx, vx_max] instead (locomotion checks)
     seconds: float = 20.0
     goal_x: float | None = None        # success line [m from the tile centre]
     goal_seconds: float = 10.0         # the goal must be reached within this time [s]
@@ -64,12 +65,14 @@ def discrete() -> Scenario:
     return Scenario(name="discrete", tile=tile, vx=0.6, seconds=20.0)
 
 
-def flat(vx: float = 0.6) -> Scenario:
-    return Scenario(name="flat", tile=TileParams(kind="flat"), vx=vx, seconds=20.0)
+def flat() -> Scenario:
+    """Flat ground, vx spread over [0.3, 1.0] m/s, 20 s: falls and tracking error (training issue protocol)."""
+    return Scenario(name="flat", tile=TileParams(kind="flat"), vx=0.3, vx_max=1.0, seconds=20.0)
 
 
-def rough(vx: float = 0.6) -> Scenario:
-    return Scenario(name="rough", tile=TileParams(kind="rough", rough_height=0.04), vx=vx, seconds=20.0)
+def rough() -> Scenario:
+    """Rough ground (+-4 cm, the training grid at d = 0.3), vx over [0.3, 1.0] m/s, 20 s."""
+    return Scenario(name="rough", tile=TileParams(kind="rough", rough_height=0.04), vx=0.3, vx_max=1.0, seconds=20.0)
 
 
 def stair_sweep(runs: tuple[float, ...] = (0.3, 0.6), rises: tuple[float, ...] = (0.05, 0.10, 0.15, 0.20, 0.25, 0.30)
