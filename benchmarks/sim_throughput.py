@@ -3,8 +3,9 @@
     python benchmarks/sim_throughput.py                 # N = 256 and 1024, blind and camera, default terrain mix
     python benchmarks/sim_throughput.py --num-envs 1024 --steps 100
 
-Ceiling = the same MjModel, the same robot states and joint targets, stepped with the same substeps by
-``mujoco.batch.Batch`` on the same native threads, with nothing else (no observation, reward or TorchRL work).
+Ceiling = the same MjModel, per-robot fields, robot states and joint targets, stepped with the same substeps by
+``mujoco.batch.Batch`` on the same native threads, with nothing else (no observation, reward or TorchRL work),
+interleaved step by step with the env on identical states.
 It also prints the physics cost per robot-substep on ONE thread for every terrain kind of the training grid.
 """
 
@@ -36,51 +37,46 @@ def actions(n: int, steps: int, seed: int) -> torch.Tensor:
     return 0.3 * torch.randn(steps, n, 12, generator=g)                  # a moving robot, not a statue
 
 
-def time_env(env: QuadrupedEnv, acts: torch.Tensor, warmup: int) -> float:
-    """Policy steps per second of env.step (TorchRL step: _step + spec bookkeeping), auto-resets included."""
-    td = env.reset()
-    for i in range(acts.shape[0]):
-        if i == warmup:
-            t0 = time.perf_counter()
-        td["action"] = acts[i]
-        td = env.step(td)["next"]
-        done = td["done"]
-        if done.any():
-            td = env.reset(td.set("_reset", done))
-    return (acts.shape[0] - warmup) * env.batch_size[0] / (time.perf_counter() - t0)
+def time_env_and_ceiling(env: QuadrupedEnv, acts: torch.Tensor, warmup: int, nthread: int) -> tuple[float, float]:
+    """Policy steps per second of the full env (TorchRL step, auto-resets included) and of the native ceiling.
 
-
-def time_ceiling(env: QuadrupedEnv, acts: torch.Tensor, warmup: int, nthread: int) -> float:
-    """The same model, per-robot model fields (boxes, randomization) and states, stepped natively with nothing else.
-
-    Both native entry points are timed (``Batch.step`` and ``Batch.rollout`` without records) and the faster one is
-    the ceiling.
+    The ceiling is a second ``mujoco.batch.Batch`` of the same model with the same per-robot fields (terrain boxes,
+    randomization), which before every step is given the env's exact state and joint targets and then steps the
+    same substeps natively with nothing else; only that native call is timed. Interleaving the two on identical
+    states keeps fallen or reset robots from making one side cheaper, and machine noise hits both alike.
     """
     n = env.batch_size[0]
-    best = 0.0
-    for mode in ("step", "rollout"):
-        b = mjbatch.Batch(env.model, n, nthread=nthread, persistent=True)
+    b = mjbatch.Batch(env.model, n, nthread=nthread, persistent=True)
+    qpos, qvel, ctrl = b.bind("qpos"), b.bind("qvel"), b.bind("ctrl")
+    td = env.reset()
+    t_env = t_ceil = 0.0
+    q0 = np.asarray(env.cfg.robot.default_pose)
+    for i in range(acts.shape[0]):
         for field in ("geom_pos", "geom_size", "geom_aabb", "geom_rbound", "body_mass", "body_ipos",
                       "actuator_gainprm", "actuator_biasprm", "geom_friction"):
             src = env.sim.batch.expanded(field)
             if src is not None:
                 b.expand(field)[:] = src
-        b.set_const()
-        b.bind("qpos")[:] = env.sim.qpos().double().numpy()
+        if i % 25 == 0:
+            b.set_const()
+        qpos[:] = env.sim.qpos().double().numpy()
+        qvel[:] = env.sim.qvel().double().numpy()
+        ctrl[:, env.index.actuators] = q0 + env.cfg.robot.action_scale * acts[i].double().numpy()
         b.forward()
-        ctrl = b.bind("ctrl")
-        q0 = np.asarray(env.cfg.robot.default_pose)
-        act_ids = env.index.actuators
-        for i in range(acts.shape[0]):
-            if i == warmup:
-                t0 = time.perf_counter()
-            ctrl[:, act_ids] = q0 + env.cfg.robot.action_scale * acts[i].double().numpy()
-            if mode == "step":
-                b.step(nstep=env.cfg.physics.substeps)
-            else:
-                b.rollout(env.cfg.physics.substeps, record=())
-        best = max(best, (acts.shape[0] - warmup) * n / (time.perf_counter() - t0))
-    return best
+        t0 = time.perf_counter()
+        b.step(nstep=env.cfg.physics.substeps)
+        t1 = time.perf_counter()
+        td["action"] = acts[i]
+        td = env.step(td)["next"]
+        done = td["done"]
+        if done.any():
+            td = env.reset(td.set("_reset", done))
+        t2 = time.perf_counter()
+        if i >= warmup:
+            t_ceil += t1 - t0
+            t_env += t2 - t1
+    steps = (acts.shape[0] - warmup) * n
+    return steps / t_env, steps / t_ceil
 
 
 def per_kind_cost(env: QuadrupedEnv, robots: int = 64, steps: int = 40) -> dict[str, float]:
@@ -134,10 +130,7 @@ def main() -> None:
         for camera in (False, True):
             env = make_env(n, camera, args.nthread)
             acts = actions(n, args.steps, seed=0)
-            ceil = time_ceiling(env, acts, args.warmup, args.nthread)
-            rate = time_env(env, acts, args.warmup)
-            ceil2 = time_ceiling(env, acts, args.warmup, args.nthread)   # before and after: machine noise
-            ceil = 0.5 * (ceil + ceil2)
+            rate, ceil = time_env_and_ceiling(env, acts, args.warmup, args.nthread)
             name = "camera" if camera else "blind"
             print(f"{n:>6} {name:>10} {rate:>12.0f} {ceil:>10.0f} {rate / ceil:>6.2f}")
     assert env is not None

@@ -21,7 +21,12 @@ def _fmt(ms: list[float] | tuple[float, float]) -> str:
 
 def markdown(results: dict, command: str) -> str:
     """Tables per checkpoint and scenario set; the best value of each column is in bold."""
-    lines = ["# dwqpp evaluation report", "", f"Command: `{command}`", ""]
+    lines = ["# dwqpp evaluation report", "", f"Command: `{command}`", "",
+             f"{results['robots']} robots per scenario, seed {results['seed']}. Success: the base crossed the goal "
+             "line (stairs: on the last stair) within the goal time before any fall; scenarios without a goal line "
+             "(flat, rough, discrete): no fall. Falls: trunk or head touched the terrain, or the body tilted past "
+             "1 rad. Distance: from the spawn point at the end or at the fall. Calf collisions: contact onsets of "
+             "the 4 calves. Tracking error: mean ||v_cmd - v||_xy while alive. Bold: best per column.", ""]
     names = list(results["checkpoints"])
     sets = results["sets"]
     for set_name, scenarios in sets.items():
