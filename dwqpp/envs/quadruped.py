@@ -149,6 +149,7 @@ class QuadrupedEnv(EnvBase):
         self.scan_count = torch.zeros(N, dtype=torch.long)
         self.info = {k: z(N) for k in INFO_KEYS}
         self._first_reset = True
+        self._last_obs: TensorDictBase | None = None
 
     def _make_specs(self) -> None:
         N, S, A = self._N, self._S, self._A
@@ -209,7 +210,15 @@ class QuadrupedEnv(EnvBase):
         if ids.numel():
             self._reset_robots(ids)
         qpos, qvel = self.sim.qpos(), self.sim.qvel()
-        return self._observe(qpos[:, None].expand(-1, self._S, -1), qvel[:, None].expand(-1, self._S, -1))
+        if self._last_obs is None or ids.numel() == N:
+            out = self._observe(qpos[:, None].expand(-1, self._S, -1), qvel[:, None].expand(-1, self._S, -1))
+        else:   # partial reset: only the reset rows are observed anew, the others keep their last observation
+            out = self._last_obs.clone()
+            if ids.numel():
+                out[ids] = self._observe(qpos[ids, None].expand(-1, self._S, -1),
+                                         qvel[ids, None].expand(-1, self._S, -1), rows=ids)
+        self._last_obs = out
+        return out
 
     def _reset_robots(self, ids: Tensor) -> None:
         n, g, cfg = ids.numel(), self._gen, self.cfg
@@ -362,6 +371,7 @@ class QuadrupedEnv(EnvBase):
             due = ((self.episode_step + self.scan_phase) % cfg.sensor.period_steps == 0) & ~blown
             self._scan(due.nonzero().squeeze(-1))
         out = self._observe(qpos_s, qvel_s)
+        self._last_obs = out.clone()
         out.set("reward", reward[:, None])
         out.set("terminated", terminated[:, None])
         out.set("truncated", truncated[:, None])
@@ -423,14 +433,17 @@ class QuadrupedEnv(EnvBase):
                 self.push_age[ids] = 0
 
     # ------------------------------------------------------------------------------------------------ observe
-    def _observe(self, qpos_s: Tensor, qvel_s: Tensor) -> TensorDictBase:
-        N = self._N
+    def _observe(self, qpos_s: Tensor, qvel_s: Tensor, rows: Tensor | None = None) -> TensorDictBase:
+        """Observations of all robots, or of ``rows`` only (qpos_s / qvel_s are then those rows' states)."""
+        r = slice(None) if rows is None else rows
+        N = qpos_s.shape[0]
         v_s, omega_s, g_s, _ = base_state(qpos_s, qvel_s)                             # [N, S, 3]
         q_rel_s = qpos_s[..., self._jq] - self._q0
         qd_s = qvel_s[..., self._jv]
         S = qpos_s.shape[1]
-        cmd_s = self.commands[:, None].expand(-1, S, -1)
-        act_s = self.actions[:, None].expand(-1, S, -1)
+        commands, actions = self.commands[r], self.actions[r]
+        cmd_s = commands[:, None].expand(-1, S, -1)
+        act_s = actions[:, None].expand(-1, S, -1)
         prop_s = proprio_obs(omega_s, g_s, cmd_s, q_rel_s, qd_s, act_s)               # [N, S, 45]
         qpos, v, omega, g = qpos_s[:, -1], v_s[:, -1], omega_s[:, -1], g_s[:, -1]
         quat = qpos[:, 3:7]
@@ -439,11 +452,11 @@ class QuadrupedEnv(EnvBase):
         off = self._scan_xy                                                            # [G, 2]
         xy = torch.stack((c * off[:, 0] - s * off[:, 1], s * off[:, 0] + c * off[:, 1]), -1) + qpos[:, None, :2]
         height_scan = self.terrain_height(xy) - qpos[:, 2:3]                          # [N, G]
-        feet = self.sim.site_pos()[:, self.index.foot_sites]                          # [N, 4, 3]
+        feet = self.sim.site_pos()[r][:, self.index.foot_sites]                       # [N, 4, 3]
         feet_b = rotate(self._conj(quat)[:, None].expand(-1, 4, -1), feet - qpos[:, None, :3])
-        contact = self.sim.sensordata()[:, self.index.sensor_foot] > 0
-        priv = privileged_obs(v, omega, g, self.commands, q_rel_s[:, -1], qd_s[:, -1], self.actions, self.push,
-                              feet_b, contact, self.physics_params)
+        contact = self.sim.sensordata()[r][:, self.index.sensor_foot] > 0
+        priv = privileged_obs(v, omega, g, commands, q_rel_s[:, -1], qd_s[:, -1], actions, self.push[r],
+                              feet_b, contact, self.physics_params[r])
         out = {
             layout.PROPRIO: prop_s[:, -1].clone(),
             layout.PROPRIO_SUBSTEPS: prop_s.clone(),
@@ -451,16 +464,16 @@ class QuadrupedEnv(EnvBase):
             layout.BASE_LIN_VEL: v.clone(),
             layout.PRIVILEGED: priv,
             layout.HEIGHT_SCAN: height_scan,
-            layout.COMMAND_KEY: self.commands.clone(),
-            "info": TensorDict({k: t.clone() for k, t in self.info.items()}, batch_size=[N]),
+            layout.COMMAND_KEY: commands.clone(),
+            "info": TensorDict({k: t[r].clone() for k, t in self.info.items()}, batch_size=[N]),
         }
         if self.cfg.camera:
             out |= {
-                layout.POINTS: self.points.clone(),
-                layout.POINTS_MASK: self.points_mask.clone(),
+                layout.POINTS: self.points[r].clone(),
+                layout.POINTS_MASK: self.points_mask[r].clone(),
                 layout.SENSOR_POSE: self._sensor_pose.expand(N, -1).clone(),
-                layout.SCAN_AGE: self.scan_age.clone(),
-                layout.SCAN_TIME: self.scan_time.clone(),
+                layout.SCAN_AGE: self.scan_age[r].clone(),
+                layout.SCAN_TIME: self.scan_time[r].clone(),
             }
         td = TensorDict(out, batch_size=[N])
         for key, val in td.items(True, True):

@@ -84,8 +84,9 @@ def test_height_scan_reproduces_staircase_within_1cm() -> None:
     qpos[:, 0] = torch.tensor([cx + 1.0, cx + 1.43, cx + 2.07, cx + 2.6])
     qpos[:, 1] = cy
     qpos[:, 2] = env.terrain_height(qpos[:, :2]) + 0.35
-    env.sim.reset(torch.arange(4), qpos, torch.zeros(4, env.model.nv))
-    td = env._reset(TensorDict({"_reset": torch.zeros(4, 1, dtype=torch.bool)}, batch_size=[4]))
+    env.teleport(torch.arange(4), qpos)
+    q, qd = env.sim.qpos(), env.sim.qvel()
+    td = env._observe(q[:, None].expand(-1, 4, -1), qd[:, None].expand(-1, 4, -1))    # observe the new poses
     scan = td[layout.HEIGHT_SCAN] + env.sim.qpos()[:, 2:3]                             # world heights [4, 187]
     data = mujoco.MjData(env.model)
     mujoco.mj_forward(env.model, data)
