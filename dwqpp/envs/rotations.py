@@ -7,7 +7,8 @@ from torch import Tensor
 
 
 def quat_to_matrix(q: Tensor) -> Tensor:
-    """Rotation matrix R(q) for unit quaternions q = (w, x, y, z). [..., 4] -> [..., 3, 3]."""
+    """Rotation matrix R(q) of a quaternion q = (w, x, y, z), normalised first. [..., 4] -> [..., 3, 3]."""
+    q = q / q.norm(dim=-1, keepdim=True).clamp_min(1e-12)
     w, x, y, z = q.unbind(-1)
     return torch.stack(
         (

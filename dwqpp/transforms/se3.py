@@ -9,20 +9,9 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from dwqpp.envs.rotations import quat_to_matrix
 
-def quat_to_matrix(q: Tensor) -> Tensor:
-    """Rotation matrix of a unit quaternion q = (w, x, y, z) (normalised first). [..., 4] -> [..., 3, 3]."""
-    q = q / q.norm(dim=-1, keepdim=True).clamp_min(1e-12)
-    w, x, y, z = q.unbind(-1)
-    r = torch.stack(
-        (
-            1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y),
-            2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x),
-            2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y),
-        ),
-        dim=-1,
-    )  # fmt: skip
-    return r.reshape(*q.shape[:-1], 3, 3)
+__all__ = ["inverse_transform_points", "quat_to_matrix", "rpy_to_matrix", "transform_points"]
 
 
 def rpy_to_matrix(rpy: Tensor) -> Tensor:
