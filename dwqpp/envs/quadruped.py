@@ -25,7 +25,7 @@ from dwqpp.envs.observations import PRIVILEGED_DIM, base_state, privileged_obs, 
 from dwqpp.envs.randomization import RandomizationCfg, sample_physics
 from dwqpp.envs.raycast import raycast_height_function
 from dwqpp.envs.robot import RobotSpec, go1_spec
-from dwqpp.envs.rotations import quat_from_euler, quat_to_matrix, rotate, yaw_of
+from dwqpp.envs.rotations import quat_from_euler, quat_to_matrix, rotate_inverse, yaw_of
 from dwqpp.envs.scene import PhysicsCfg, build_scene
 from dwqpp.envs.sensors import HeightScanCfg, SensorCfg, height_scan_offsets, livox_rays, sensor_rays
 from dwqpp.envs.terrain import TerrainCfg, TerrainData, generate_terrain, height_at_torch
@@ -453,7 +453,7 @@ class QuadrupedEnv(EnvBase):
         xy = torch.stack((c * off[:, 0] - s * off[:, 1], s * off[:, 0] + c * off[:, 1]), -1) + qpos[:, None, :2]
         height_scan = self.terrain_height(xy) - qpos[:, 2:3]                          # [N, G]
         feet = self.sim.site_pos()[r][:, self.index.foot_sites]                       # [N, 4, 3]
-        feet_b = rotate(self._conj(quat)[:, None].expand(-1, 4, -1), feet - qpos[:, None, :3])
+        feet_b = rotate_inverse(quat[:, None].expand(-1, 4, -1), feet - qpos[:, None, :3])   # body frame
         contact = self.sim.sensordata()[r][:, self.index.sensor_foot] > 0
         priv = privileged_obs(v, omega, g, commands, q_rel_s[:, -1], qd_s[:, -1], actions, self.push[r],
                               feet_b, contact, self.physics_params[r])
@@ -480,7 +480,3 @@ class QuadrupedEnv(EnvBase):
             if val.is_floating_point() and not torch.isfinite(val).all():   # never reaches a reward or a loss
                 td.set(key, torch.nan_to_num(val, nan=0.0, posinf=0.0, neginf=0.0))
         return td
-
-    @staticmethod
-    def _conj(q: Tensor) -> Tensor:
-        return q * torch.tensor([1.0, -1.0, -1.0, -1.0])
