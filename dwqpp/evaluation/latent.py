@@ -5,7 +5,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from contextlib import contextmanager
 
 import numpy as np
@@ -79,5 +79,3 @@ def modulation_dims(z_pe: Tensor, k: int = 4, offset: int = 32) -> list[int]:
     spread = z_pe[:, offset:].std(0)
     return (torch.topk(spread, k).indices + offset).tolist()
 
-
-PolicyFactory = Callable[[], Callable]

@@ -5,7 +5,6 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.quadruped import QuadrupedCfg
 from dwqpp.envs.rewards import RewardCfg
 from dwqpp.envs.terrain import TerrainCfg
@@ -137,11 +136,6 @@ def large_preset() -> TrainCfg:
         actor_critic=ActorCriticCfg(init_std=0.5), iterations=5000, torch_threads=8,
         out_dir="runs/large",
     )
-
-
-def flat_commands() -> CommandCfg:
-    """Forward-biased commands used by the evaluation protocol (vx in [0.3, 1.0] m/s)."""
-    return CommandCfg(lin_vel_x=(0.3, 1.0), lin_vel_y=(0.0, 0.0), yaw_rate=(0.0, 0.0), min_norm=0.0)
 
 
 def blind(cfg: TrainCfg) -> TrainCfg:

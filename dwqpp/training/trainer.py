@@ -9,7 +9,6 @@ random generators, so the schedules continue where they stopped.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -207,8 +206,3 @@ class Trainer:
             for k, v in row.items():
                 if isinstance(v, float | int) and math.isfinite(float(v)):
                     logger.log_scalar(k, float(v), step=self.iteration)
-
-    def config_dict(self) -> dict:
-        return dataclasses.asdict(self.cfg)
-
-
