@@ -139,6 +139,7 @@ class QuadrupedEnv(EnvBase):
         self.start_xy = z(N, 2)
         self.prev_foot = z(N, 4, 3)
         self.air_time = z(N, 4)                                    # [s] since each foot left the ground
+        self.last_contact = torch.zeros(N, 4, dtype=torch.bool)
         self.prev_calf = torch.zeros(N, 4, dtype=torch.bool)
         self.prev_thigh = torch.zeros(N, 4, dtype=torch.bool)
         self.points = z(N, P, 3)
@@ -255,6 +256,7 @@ class QuadrupedEnv(EnvBase):
         self.prev_foot[ids] = self.sim.site_pos()[ids][:, self.index.foot_sites]
         self.prev_calf[ids] = False
         self.air_time[ids] = 0.0
+        self.last_contact[ids] = False
         self.prev_thigh[ids] = False
         for k in ("calf_collisions", "thigh_collisions", "distance"):
             self.info[k][ids] = 0.0
@@ -339,10 +341,9 @@ class QuadrupedEnv(EnvBase):
         feet = self.sim.site_pos()[:, self.index.foot_sites]                         # [N, 4, 3]
         foot_vel = (feet - self.prev_foot) / self.dt
         contact = sd[:, self.index.sensor_foot] > 0                                  # [N, 4]
-        self.air_time += self.dt
-        self._first_contact = contact & (self.air_time > self.dt)
-        self._air_time_at_touchdown = self.air_time.clone()
-        self.air_time = torch.where(contact, torch.zeros_like(self.air_time), self.air_time)
+        self._first_contact, self._air_time_at_touchdown, self.air_time = R.foot_touchdowns(
+            contact, self.last_contact, self.air_time, self.dt)
+        self.last_contact = contact
         self.prev_foot = feet
 
         terms = self._reward_terms(v, omega, g, qd, tau, qpos, feet, foot_vel, calf, thigh)

@@ -84,6 +84,19 @@ def cost_joint_vel(qd: Tensor) -> Tensor:
     return qd.pow(2).sum(-1)
 
 
+def foot_touchdowns(contact: Tensor, last_contact: Tensor, air_time: Tensor,
+                    dt: float) -> tuple[Tensor, Tensor, Tensor]:
+    """legged_gym's filtered touchdown detection: a contact that drops out for a single step is not a new step.
+
+    contact_filt = contact | last_contact; a touchdown is contact_filt with air_time > 0 before this step.
+    Returns (first_contact [N, 4] bool, air time at this step [N, 4] (read at touchdowns), the new air time).
+    """
+    contact_filt = contact | last_contact
+    first = contact_filt & (air_time > 0)
+    air = air_time + dt
+    return first, air, torch.where(contact_filt, torch.zeros_like(air), air)
+
+
 def reward_feet_air_time(air_time: Tensor, first_contact: Tensor, moving: Tensor, target: float = 0.5) -> Tensor:
     """sum_f (t_air,f - target) at each touchdown, only while commanded to move (legged_gym). [N, 4] x2, [N] -> [N].
 
