@@ -20,6 +20,8 @@ from dwqpp.transforms.proprio_noise import ProprioNoiseCfg
 from dwqpp.transforms.roll_drop import RollDropCfg
 from dwqpp.transforms.sensor_bias import SensorBiasCfg
 
+COLLECTORS = ("local", "ray")     # TrainCfg.collector
+
 
 @dataclass(frozen=True, kw_only=True)
 class PPOCfg:
@@ -85,6 +87,9 @@ class TrainCfg:
     resume: bool = False             # continue from out_dir/checkpoint.pt
     torch_threads: int = 1           # torch intra-op threads; physics uses its own native threads
     max_minutes: float = 0.0         # stop (after a checkpoint) when the wall time exceeds this; 0 = no limit
+    collector: str = "local"         # "local": one process; "ray": TorchRL's RayCollector (training/collect.py)
+    ray_workers: int = 2             # W Ray workers, each with num_envs / W robots (collector="ray")
+    ray_address: str = ""            # "": a private Ray on loopback; else ray.init(address=...), e.g. "auto"
 
     def __post_init__(self) -> None:
         if self.iterations < 1:
@@ -97,6 +102,13 @@ class TrainCfg:
             raise ValueError(f"latent_noise must be in [0, 1], got {self.latent_noise}")
         if self.max_minutes < 0:
             raise ValueError(f"max_minutes must be >= 0, got {self.max_minutes}")
+        if self.collector not in COLLECTORS:
+            raise ValueError(f"collector must be one of {COLLECTORS}, got {self.collector!r}")
+        if self.ray_workers < 1:
+            raise ValueError(f"ray_workers must be >= 1, got {self.ray_workers}")
+        if self.collector == "ray" and self.env.num_envs % self.ray_workers:
+            raise ValueError(f"collector='ray' splits env.num_envs ({self.env.num_envs}) evenly over ray_workers "
+                             f"({self.ray_workers}); choose a divisor")
         if self.blind == self.env.camera:
             raise ValueError(f"blind={self.blind} needs env.camera={not self.blind}, got env.camera={self.env.camera}")
         if self.context.history != self.obs.history.length:
@@ -130,7 +142,11 @@ def smoke_preset() -> TrainCfg:
 
 
 def large_preset() -> TrainCfg:
-    """Paper-sized: 4,096 robots, full-width networks (paper widths); for a big machine or a GPU backend."""
+    """Paper-sized: 4,096 robots, full-width networks (paper widths); for a big machine or a GPU backend.
+
+    Collection runs in the learner's process by default; ``--collector ray --ray-workers W`` spreads the 4,096
+    robots over W Ray workers (4,096 / W each, W a divisor of 4,096), ``--ray-address auto`` on a running cluster.
+    """
     return dataclasses.replace(
         TrainCfg(), env=dataclasses.replace(TrainCfg().env, num_envs=4096), context=ContextCfg(),
         actor_critic=ActorCriticCfg(init_std=0.5), iterations=5000, torch_threads=8,

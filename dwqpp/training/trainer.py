@@ -16,7 +16,6 @@ from pathlib import Path
 
 import torch
 from tensordict import TensorDictBase
-from torchrl.collectors import Collector
 from torchrl.objectives.value import GAE
 from torchrl.record.loggers import CSVLogger, TensorboardLogger
 from tqdm import tqdm
@@ -26,6 +25,7 @@ from dwqpp.objectives.dreamwaqpp_loss import sum_losses
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
 from dwqpp.training.build import make_agent, make_env
 from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
+from dwqpp.training.collect import make_collector, sync_collector
 from dwqpp.training.config import TrainCfg
 from dwqpp.training.curve import plot_learning_curve
 
@@ -70,8 +70,7 @@ class Trainer:
     def run(self, on_iteration: Callable[[dict[str, float]], None] | None = None) -> list[dict[str, float]]:
         """Train until ``cfg.iterations`` (or ``cfg.max_minutes``); returns the metrics rows of this call."""
         cfg = self.cfg
-        collector = Collector(self.env, self.agent.rollout_policy, frames_per_batch=cfg.frames_per_iteration,
-                              total_frames=-1)
+        collector = make_collector(cfg, self.env, self.agent.rollout_policy, reward_weights=self.curriculum.weights())
         rows: list[dict[str, float]] = []
         bar = tqdm(total=cfg.iterations, initial=self.iteration, desc="train", unit="it", dynamic_ncols=True)
         start = time.perf_counter() - self.wall
@@ -81,6 +80,7 @@ class Trainer:
                 if self.iteration >= cfg.iterations:
                     break
                 row = self._update(batch)
+                sync_collector(collector, self.agent.rollout_policy, self.curriculum.weights())  # Ray workers only
                 self.iteration += 1
                 self.frames += batch.numel()
                 now = time.perf_counter()
