@@ -31,6 +31,8 @@ from dwqpp.envs.sensors import HeightScanCfg, SensorCfg, height_scan_offsets, li
 from dwqpp.envs.terrain import TerrainCfg, TerrainData, generate_terrain, height_at_torch
 from dwqpp.envs.terrain_curriculum import update_levels
 
+BACKENDS = ("mujoco", "warp")     # mujoco.batch on CPU threads (backend.py) | MuJoCo Warp (warp_backend.py)
+
 
 @dataclass(frozen=True, kw_only=True)
 class QuadrupedCfg:
@@ -55,6 +57,8 @@ class QuadrupedCfg:
     spawn_line: float = 0.0               # evaluation: robot i spawns at y offset linspace(-l, l, N)[i] [m]
     nthread: int = 0                      # native physics threads (0 = all cores)
     box_slots: BoxSlotCfg | None = BoxSlotCfg()   # per-robot terrain boxes (None: every box in every simulation)
+    backend: str = "mujoco"               # simulator, one of BACKENDS ("warp" needs pip install -e ".[gpu]")
+    warp_device: str = "cpu"              # Warp device of backend="warp"; the env's own tensors are CPU tensors
 
     def __post_init__(self) -> None:
         if not (1 <= self.num_envs <= 65536):
@@ -70,6 +74,11 @@ class QuadrupedCfg:
                              f"{self.spawn_yaw}")
         if self.nthread < 0:
             raise ValueError(f"nthread must be >= 0, got {self.nthread}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
+        if self.warp_device != "cpu":
+            raise ValueError(f"warp_device must be 'cpu', got {self.warp_device!r}: QuadrupedEnv keeps its buffers on "
+                             "the CPU, so a CUDA device would mix devices; WarpBackend itself takes device='cuda'")
 
     @property
     def max_episode_steps(self) -> int:
@@ -97,9 +106,15 @@ class QuadrupedEnv(EnvBase):
         slots = cfg.box_slots.slots if cfg.box_slots is not None else None
         model, index = build_scene(cfg.robot, self.terrain, cfg.physics, box_slots=slots)
         self.model, self.index = model, index
-        self.sim: SimBackend = MujocoBatchBackend(
-            model, index, cfg.num_envs, cfg.physics.substeps, cfg.nthread, cfg.robot.kp, cfg.robot.kd
-        )
+        if cfg.backend == "warp":
+            from dwqpp.envs.warp_backend import WarpBackend  # optional extra: imports mujoco_warp on construction
+
+            self.sim: SimBackend = WarpBackend(model, index, cfg.num_envs, cfg.physics.substeps, cfg.robot.kp,
+                                               cfg.robot.kd, device=cfg.warp_device)
+        else:
+            self.sim = MujocoBatchBackend(
+                model, index, cfg.num_envs, cfg.physics.substeps, cfg.nthread, cfg.robot.kp, cfg.robot.kd
+            )
         N, A = cfg.num_envs, cfg.robot.num_joints
         self._N, self._A, self._S = N, A, cfg.physics.substeps
         self.dt = cfg.physics.control_dt
