@@ -128,6 +128,8 @@ class RewardCfg:
     smoothness: float = -0.01
     power_distribution: float = -1e-6
     collision: float = 0.0                       # not in DreamWaQ's table; available for experiments
+    termination: float = 0.0                     # once, on a fall (not on a time-out); not in DreamWaQ's table:
+                                                 # with unclipped totals below 0 it keeps falling from paying
     feet_air_time: float = 0.0                   # legged_gym's stepping reward, not in DreamWaQ's table
     # reward curriculum (Eq. 15): initial weights w_0 of the annealed style terms (paper Table: initial weight)
     style_joint_torque: float = -5e-6

@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.quadruped import QuadrupedCfg
 from dwqpp.envs.rewards import RewardCfg
 from dwqpp.envs.terrain import TerrainCfg
@@ -70,10 +71,15 @@ class ObsPipelineCfg:
 class TrainCfg:
     """One training run. ``python recipes/dreamwaqpp.py --help`` lists every field."""
 
-    env: QuadrupedCfg = QuadrupedCfg(num_envs=512, rewards=RewardCfg(feet_air_time=1.0))
+    # CPU budget choices (README "Deviations"): the total is not clipped at 0 (clipping erased the learning signal
+    # under exploration noise) and a fall costs once instead; forward-biased commands (the evaluation protocol's).
+    env: QuadrupedCfg = QuadrupedCfg(num_envs=512, rewards=RewardCfg(feet_air_time=1.0, only_positive=False,
+                                                                     termination=-200.0),
+                                     commands=CommandCfg(lin_vel_x=(0.0, 1.0), lin_vel_y=(-0.3, 0.3),
+                                                         yaw_rate=(-0.5, 0.5)))
     obs: ObsPipelineCfg = ObsPipelineCfg()
     context: ContextCfg = field(default_factory=cpu_context_cfg)
-    actor_critic: ActorCriticCfg = ActorCriticCfg(init_std=0.5, actor_hidden=(256, 128, 64),
+    actor_critic: ActorCriticCfg = ActorCriticCfg(init_std=1.0, actor_hidden=(256, 128, 64),
                                                   critic_hidden=(256, 128, 64))   # 2x cheaper update on CPU
     loss: DreamWaQppLossCfg = DreamWaQppLossCfg()
     ppo: PPOCfg = PPOCfg()
@@ -149,7 +155,7 @@ def large_preset() -> TrainCfg:
     """
     return dataclasses.replace(
         TrainCfg(), env=dataclasses.replace(TrainCfg().env, num_envs=4096), context=ContextCfg(),
-        actor_critic=ActorCriticCfg(init_std=0.5), iterations=5000, torch_threads=8,
+        actor_critic=ActorCriticCfg(), iterations=5000, torch_threads=8,
         out_dir="runs/large",
     )
 

@@ -190,3 +190,19 @@ def test_trunk_head_thigh_and_calf_contacts_register() -> None:
     assert (sd[1, env.index.sensor_calf] > 0).all() and (sd[1, env.index.sensor_thigh] > 0).all()
     assert env.info["calf_collisions"][1] >= 2
     assert (sd[2, env.index.sensor_trunk] > 0).any() and out["terminated"][2, 0]
+
+
+def test_fall_penalty_is_paid_once_by_the_fallen_robot_only() -> None:
+    from dwqpp.envs.rewards import RewardCfg
+
+    outs = []
+    for w in (0.0, -200.0):
+        env = small_env(4, camera=False, max_tilt=0.1, rewards=RewardCfg(termination=w))
+        env.reset()
+        qvel = env.sim.qvel().clone()
+        qvel[1, 3] = 30.0                                       # roll rate: robot 1 tilts past max_tilt in one step
+        env.sim.set_qvel(torch.tensor([1]), qvel[1:2])
+        outs.append(env._step(TensorDict({"action": torch.zeros(4, 12)}, batch_size=[4])))
+    assert outs[1]["terminated"][:, 0].tolist() == [False, True, False, False]
+    diff = (outs[1]["reward"] - outs[0]["reward"])[:, 0]
+    assert torch.allclose(diff, torch.tensor([0.0, -200.0 * 0.02, 0.0, 0.0]), atol=1e-6)
