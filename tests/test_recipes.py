@@ -47,17 +47,20 @@ def test_recipe_tiny_budget_finite_losses(tmp_path: Path, script: str, extra: li
 
 
 def test_tiny_budget_learns_measurably(tmp_path: Path) -> None:
-    """12 iterations of 64 robots on flat ground: the estimator (Eq. 6) and the o_{t+1} decoder (Eq. 8) improve.
-
-    The training reward itself does not rise measurably within such a budget (README: learning curve), so it is
-    not what this test asserts.
+    """20 iterations of 128 robots on flat ground: the training reward rises, the estimator (Eq. 6) and the o_{t+1}
+    decoder (Eq. 8) improve. (Within such a budget the reward rises because the action noise and its costs shrink,
+    not because the robot already walks: README, learning curve.)
     """
     out = tmp_path / "learn"
-    res = run("dreamwaq.py", "--ablation", "blind", "--preset", "smoke", "--env.num-envs", "64", "--iterations", "12",
-              "--torch-threads", "1", "--env.terrain.tile-types", "flat", "--env.terrain.proportions", "1.0",
+    res = run("dreamwaq.py", "--ablation", "blind", "--preset", "smoke", "--env.num-envs", "128", "--iterations", "20",
+              "--ppo.steps-per-env", "24", "--ppo.desired-kl", "0", "--torch-threads", "1",
+              "--env.terrain.tile-types", "flat", "--env.terrain.proportions", "1.0",
               "--env.no-curriculum", "--out-dir", str(out))
     assert res.returncode == 0, res.stderr[-3000:]
     rows = metrics(out)
+    rew = [r["reward_per_step"] for r in rows]
+    first, last = sum(rew[:3]) / 3, sum(rew[-3:]) / 3
+    assert last > first + 0.2 * abs(first), f"training reward per step {rew}"
     est = [r["loss_estimation"] for r in rows]
     recon = [r["recon_p"] for r in rows]
     assert sum(est[-3:]) / 3 < 0.5 * est[0], f"estimation loss {est}"
