@@ -21,7 +21,7 @@ from dwqpp.envs import rewards as R
 from dwqpp.envs.backend import MujocoBatchBackend, SimBackend
 from dwqpp.envs.box_slots import BoxSlotCfg, select_boxes
 from dwqpp.envs.commands import CommandCfg, sample_commands
-from dwqpp.envs.observations import PRIVILEGED_DIM, base_state, privileged_obs, proprio_obs
+from dwqpp.envs.observations import GRAVITY_WORLD, PRIVILEGED_DIM, base_state, privileged_obs, proprio_obs
 from dwqpp.envs.randomization import RandomizationCfg, sample_physics
 from dwqpp.envs.raycast import raycast_height_function
 from dwqpp.envs.robot import RobotSpec, go1_spec
@@ -119,11 +119,12 @@ class QuadrupedEnv(EnvBase):
         self._N, self._A, self._S = N, A, cfg.physics.substeps
         self.dt = cfg.physics.control_dt
         self._q0 = torch.tensor(cfg.robot.default_pose, dtype=torch.float32)
-        self._jq = torch.as_tensor(index.joint_qpos)
-        self._jv = torch.as_tensor(index.joint_qvel)
+        self._jq = _as_index(index.joint_qpos)                                          # a slice if contiguous
+        self._jv = _as_index(index.joint_qvel)
         self._hf = torch.tensor(self.terrain.hfield, dtype=torch.float32)
         self._box = torch.tensor(self.terrain.box_raster, dtype=torch.float32)
         self._scan_xy = height_scan_offsets(cfg.height_scan)                            # [G, 2]
+        self._scan_xy_perp = torch.stack((-self._scan_xy[:, 1], self._scan_xy[:, 0]), -1)  # [G, 2] rotated +90 deg
         self._rays = sensor_rays(cfg.sensor)                                             # [P, 3] sensor frame
         cam_pos = torch.as_tensor(model.site_pos[index.camera_site], dtype=torch.float32)
         cam_quat = torch.as_tensor(model.site_quat[index.camera_site], dtype=torch.float32)
@@ -331,8 +332,11 @@ class QuadrupedEnv(EnvBase):
     def _step(self, tensordict: TensorDictBase) -> TensorDictBase:
         cfg = self.cfg
         a = tensordict["action"]
-        bad_action = ~torch.isfinite(a).all(-1)
-        a = torch.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0)
+        if _all_finite(a):
+            bad_action = torch.zeros(self._N, dtype=torch.bool)
+        else:
+            bad_action = ~torch.isfinite(a).all(-1)
+            a = torch.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0)
         self.last_actions2.copy_(self.last_actions)
         self.last_actions.copy_(self.actions)
         self.actions.copy_(a)
@@ -374,8 +378,8 @@ class QuadrupedEnv(EnvBase):
         self.info["distance"] = (qpos[:, :2] - self.start_xy).norm(dim=-1)
         self.info["terrain_level"] = self.levels.float()
 
-        finite = torch.isfinite(qpos).all(-1) & torch.isfinite(qvel).all(-1) & torch.isfinite(reward)
-        blown = blown | ~finite
+        if not _all_finite(qpos, qvel, reward):
+            blown = blown | ~(torch.isfinite(qpos).all(-1) & torch.isfinite(qvel).all(-1) & torch.isfinite(reward))
         self.info["nonfinite_resets"] += blown.float()
         reward = torch.where(blown, torch.zeros_like(reward), reward)
         terminated = trunk | (g[:, 2] > -np.cos(cfg.max_tilt)) | blown
@@ -390,7 +394,7 @@ class QuadrupedEnv(EnvBase):
             due = ((self.episode_step + self.scan_phase) % cfg.sensor.period_steps == 0) & ~blown
             self._scan(due.nonzero().squeeze(-1))
         out = self._observe(qpos_s, qvel_s)
-        self._last_obs = out.clone()
+        self._last_obs = out.copy()   # shallow: without the keys set below; _reset clones it before writing rows
         out.set("reward", reward[:, None])
         out.set("terminated", terminated[:, None])
         out.set("truncated", truncated[:, None])
@@ -456,32 +460,34 @@ class QuadrupedEnv(EnvBase):
     def _observe(self, qpos_s: Tensor, qvel_s: Tensor, rows: Tensor | None = None) -> TensorDictBase:
         """Observations of all robots, or of ``rows`` only (qpos_s / qvel_s are then those rows' states)."""
         r = slice(None) if rows is None else rows
-        N = qpos_s.shape[0]
-        v_s, omega_s, g_s, _ = base_state(qpos_s, qvel_s)                             # [N, S, 3]
+        N, S = qpos_s.shape[:2]
+        quat_s = qpos_s[..., 3:7]
+        g_s = rotate_inverse(quat_s, torch.tensor(GRAVITY_WORLD).expand(N, S, 3))      # [N, S, 3]
+        omega_s = qvel_s[..., 3:6]
         q_rel_s = qpos_s[..., self._jq] - self._q0
         qd_s = qvel_s[..., self._jv]
-        S = qpos_s.shape[1]
         commands, actions = self.commands[r], self.actions[r]
         cmd_s = commands[:, None].expand(-1, S, -1)
         act_s = actions[:, None].expand(-1, S, -1)
         prop_s = proprio_obs(omega_s, g_s, cmd_s, q_rel_s, qd_s, act_s)               # [N, S, 45]
-        qpos, v, omega, g = qpos_s[:, -1], v_s[:, -1], omega_s[:, -1], g_s[:, -1]
+        qpos, omega, g = qpos_s[:, -1], omega_s[:, -1], g_s[:, -1]
         quat = qpos[:, 3:7]
+        v = rotate_inverse(quat, qvel_s[:, -1, 0:3])                                   # body frame (base_state)
         yaw = yaw_of(quat)
-        c, s = yaw.cos()[:, None], yaw.sin()[:, None]
-        off = self._scan_xy                                                            # [G, 2]
-        xy = torch.stack((c * off[:, 0] - s * off[:, 1], s * off[:, 0] + c * off[:, 1]), -1) + qpos[:, None, :2]
+        c, s = yaw.cos()[:, None, None], yaw.sin()[:, None, None]                      # [N, 1, 1]
+        # world xy of the yaw-rotated grid: (c*ox - s*oy, s*ox + c*oy) + p, as c*(ox, oy) + s*(-oy, ox) + p
+        xy = (c * self._scan_xy).add_(s * self._scan_xy_perp).add_(qpos[:, None, :2])   # [N, G, 2]
         height_scan = self.terrain_height(xy) - qpos[:, 2:3]                          # [N, G]
         feet = self.sim.site_pos()[r][:, self.index.foot_sites]                       # [N, 4, 3]
         feet_b = rotate_inverse(quat[:, None].expand(-1, 4, -1), feet - qpos[:, None, :3])   # body frame
         contact = self.sim.sensordata()[r][:, self.index.sensor_foot] > 0
         priv = privileged_obs(v, omega, g, commands, q_rel_s[:, -1], qd_s[:, -1], actions, self.push[r],
                               feet_b, contact, self.physics_params[r])
-        out = {
+        out = {     # prop_s, priv, height_scan and v are fresh tensors; the rest are views and are copied
             layout.PROPRIO: prop_s[:, -1].clone(),
-            layout.PROPRIO_SUBSTEPS: prop_s.clone(),
+            layout.PROPRIO_SUBSTEPS: prop_s,
             layout.IMU_QUAT: quat.clone(),
-            layout.BASE_LIN_VEL: v.clone(),
+            layout.BASE_LIN_VEL: v,
             layout.PRIVILEGED: priv,
             layout.HEIGHT_SCAN: height_scan,
             layout.COMMAND_KEY: commands.clone(),
@@ -496,7 +502,24 @@ class QuadrupedEnv(EnvBase):
                 layout.SCAN_TIME: self.scan_time[r].clone(),
             }
         td = TensorDict(out, batch_size=[N])
-        for key, val in td.items(True, True):
-            if val.is_floating_point() and not torch.isfinite(val).all():   # never reaches a reward or a loss
-                td.set(key, torch.nan_to_num(val, nan=0.0, posinf=0.0, neginf=0.0))
+        if not _all_finite(*(val for val in td.values(True, True) if val.is_floating_point())):
+            for key, val in td.items(True, True):
+                if val.is_floating_point() and not torch.isfinite(val).all():   # never reaches a reward or a loss
+                    td.set(key, torch.nan_to_num(val, nan=0.0, posinf=0.0, neginf=0.0))
         return td
+
+
+def _all_finite(*xs: Tensor) -> bool:
+    """Whether every element of the float tensors xs is finite, from one sum per tensor.
+
+    A NaN or an infinity makes its sum non-finite; a False may also be an overflow of finite values, so callers
+    re-check element-wise when this is False. Much cheaper than ``torch.isfinite(x).all()`` on large tensors.
+    """
+    return bool(torch.isfinite(torch.stack([x.sum() for x in xs]).sum()))
+
+
+def _as_index(idx: np.ndarray) -> slice | Tensor:
+    """An index array as a slice where it is a contiguous ascending range (a view instead of a gather)."""
+    if len(idx) and (np.diff(idx) == 1).all():
+        return slice(int(idx[0]), int(idx[-1]) + 1)
+    return torch.as_tensor(idx)

@@ -4,7 +4,8 @@ MuJoCo's per-simulation ``Batch.ray`` tests every terrain geom for every ray (O(
 geoms on the training grid), which made a 10 Hz depth scan cost more than the physics. The training terrain is a
 height function z = h(x, y) with no overhangs (heightfield + boxes extruded from it, ``terrain.height_at``
 reproduces MuJoCo's surface exactly), so a ray's first hit is where z_ray(t) first drops below h(x(t), y(t)):
-march at ``step`` then bisect. ``tests/envs/test_raycast.py`` checks it against MuJoCo's own ray casts.
+march at ``step`` (a chunk of samples at a time, only over the rays that have not hit yet) then bisect.
+``tests/envs/test_raycast.py`` checks it against MuJoCo's own ray casts.
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ def raycast_height_function(
     max_range: float,
     step: float = 0.05,
     refine: int = 8,
+    chunk: int = 16,
 ) -> Tensor:
     """First hit distance of rays with the surface z = h(x, y), -1 for a miss within ``max_range``.
 
@@ -32,6 +34,8 @@ def raycast_height_function(
         max_range: [m].
         step: marching step [m]; features thinner than this along a ray can be skipped.
         refine: bisection iterations on the bracketing interval (error <= step / 2**refine).
+        chunk: samples marched at a time; a ray stops marching after the chunk of its first hit (the result does not
+            depend on it: most rays of a down-tilted camera hit within the first 1 m, so this saves most samples).
 
     Returns:
         [n, R] distances [m].
@@ -39,10 +43,20 @@ def raycast_height_function(
     o = origins if origins.dim() == 3 else origins[:, None].expand_as(dirs)            # [n, R, 3]
     M = max(1, int(max_range / step + 0.5))
     t = torch.arange(1, M + 1, dtype=dirs.dtype) * (max_range / M)                     # [M]
-    p = o[..., None, :] + t[:, None] * dirs[..., None, :]                               # [n, R, M, 3]
-    below = p[..., 2] <= height_fn(p[..., :2])                                          # [n, R, M]
-    hit = below.any(-1)                                                                 # [n, R]
-    k = below.to(torch.int8).argmax(-1)                                                 # first sample below
+    o_r, d_r = o.reshape(-1, 3), dirs.reshape(-1, 3)                                    # [n*R, 3]
+    k = torch.zeros(o_r.shape[0], dtype=torch.long)                                    # first sample below
+    hit = torch.zeros(o_r.shape[0], dtype=torch.bool)
+    todo = torch.arange(o_r.shape[0])                                                   # rays not below yet
+    for m0 in range(0, M, chunk):
+        p = o_r[todo, None] + t[m0 : m0 + chunk, None] * d_r[todo, None]              # [A, C, 3]
+        below = p[..., 2] <= height_fn(p[..., :2])                                      # [A, C]
+        now = below.any(-1)                                                             # [A]
+        k[todo[now]] = m0 + below[now].to(torch.int8).argmax(-1)                        # first True of the chunk
+        hit[todo[now]] = True
+        todo = todo[~now]
+        if todo.numel() == 0:
+            break
+    k, hit = k.reshape(dirs.shape[:-1]), hit.reshape(dirs.shape[:-1])                   # [n, R]
     hi = t[k]                                                                            # [n, R]
     lo = torch.where(k > 0, t[(k - 1).clamp(min=0)], torch.zeros_like(hi))
     for _ in range(refine):
