@@ -42,7 +42,8 @@ def time_env_and_ceiling(env: QuadrupedEnv, acts: torch.Tensor, warmup: int, nth
 
     The ceiling is a second ``mujoco.batch.Batch`` of the same model with the same per-robot fields (terrain boxes,
     randomization), which before every step is given the env's exact state and joint targets and then steps the
-    same substeps natively with nothing else; only that native call is timed. Interleaving the two on identical
+    same substeps natively with nothing else; only that native call is timed (no untimed ``mj_forward`` before
+    it: the env does not get one either). Interleaving the two on identical
     states keeps fallen or reset robots from making one side cheaper, and machine noise hits both alike.
     """
     n = env.batch_size[0]
@@ -62,7 +63,8 @@ def time_env_and_ceiling(env: QuadrupedEnv, acts: torch.Tensor, warmup: int, nth
         qpos[:] = env.sim.qpos().double().numpy()
         qvel[:] = env.sim.qvel().double().numpy()
         ctrl[:, env.index.actuators] = q0 + env.cfg.robot.action_scale * acts[i].double().numpy()
-        b.forward()
+        # no untimed b.forward() here: the persistent batch would reuse that work in its first substep and the
+        # ceiling would get ~15 % of its physics for free (measured: 139 vs 163 ms per step at N = 1024)
         t0 = time.perf_counter()
         b.step(nstep=env.cfg.physics.substeps)
         t1 = time.perf_counter()

@@ -74,7 +74,7 @@ class TrainCfg:
     # CPU budget choices (README "Deviations"): the total is not clipped at 0 (clipping erased the learning signal
     # under exploration noise) and a fall costs once instead; forward-biased commands (the evaluation protocol's).
     env: QuadrupedCfg = QuadrupedCfg(num_envs=512, rewards=RewardCfg(feet_air_time=1.0, only_positive=False,
-                                                                     termination=-200.0),
+                                                                     termination=-50.0),
                                      commands=CommandCfg(lin_vel_x=(0.0, 1.0), lin_vel_y=(-0.3, 0.3),
                                                          yaw_rate=(-0.5, 0.5)))
     obs: ObsPipelineCfg = ObsPipelineCfg()
@@ -82,7 +82,7 @@ class TrainCfg:
     actor_critic: ActorCriticCfg = ActorCriticCfg(init_std=1.0, actor_hidden=(256, 128, 64),
                                                   critic_hidden=(256, 128, 64))   # 2x cheaper update on CPU
     loss: DreamWaQppLossCfg = DreamWaQppLossCfg()
-    ppo: PPOCfg = PPOCfg()
+    ppo: PPOCfg = PPOCfg(desired_kl=0.0)   # fixed lr: the KL-adaptive schedule fell to 1e-5 and stalled (README)
     reward_curriculum: RewardCurriculumCfg = RewardCurriculumCfg()
     blind: bool = False              # DreamWaQ baseline: no exteroception at all
     latent_noise: float = 1.0        # eps scale of the rollout latents: 1 = z ~ N(mu, sigma) (paper), 0 = z = mu
