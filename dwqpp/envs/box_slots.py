@@ -22,7 +22,7 @@ class BoxSlotCfg:
     """K slots per robot, filled from a square window around it."""
 
     slots: int = 32                    # K box geoms per simulation (benchmarks/sim_throughput.py)
-    window: float = 2.5                # half-size of the selection square [m]
+    window: float = 1.5                # half-size of the selection square [m]
     refresh: float = 0.75              # reselect after the robot moved this far [m]
 
     def __post_init__(self) -> None:
