@@ -423,7 +423,6 @@ class QuadrupedEnv(EnvBase):
             "smoothness": lambda: R.cost_smoothness(a, a1, a2),
             "power_distribution": lambda: R.cost_power_distribution(tau, qd),
             "collision": lambda: R.cost_collision((calf.sum(-1) + thigh.sum(-1)).float()),
-            "termination": lambda: zero,                   # added in _step once terminations are known
             "feet_air_time": lambda: R.reward_feet_air_time(self._air_time_at_touchdown, self._first_contact,
                                                             self.commands[:, :2].norm(dim=-1) > 0.1),
             "style_joint_torque": lambda: R.cost_joint_torque(tau),

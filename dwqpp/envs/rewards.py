@@ -111,6 +111,9 @@ def cost_collision(count: Tensor) -> Tensor:
     return count
 
 
+_SETTINGS = ("foot_clearance_target", "only_positive")      # RewardCfg fields that are not weights
+
+
 @dataclass(frozen=True, kw_only=True)
 class RewardCfg:
     """Weights before the x dt scaling. Zero disables a term (it is then not computed)."""
@@ -128,7 +131,7 @@ class RewardCfg:
     smoothness: float = -0.01
     power_distribution: float = -1e-6
     collision: float = 0.0                       # not in DreamWaQ's table; available for experiments
-    termination: float = 0.0                     # once, on a fall (not on a time-out); not in DreamWaQ's table:
+    termination: float = 0.0                     # once, on a fall (not on a time-out), x dt; not in DreamWaQ's table:
                                                  # with unclipped totals below 0 it keeps falling from paying
     feet_air_time: float = 0.0                   # legged_gym's stepping reward, not in DreamWaQ's table
     # reward curriculum (Eq. 15): initial weights w_0 of the annealed style terms (paper Table: initial weight)
@@ -147,14 +150,15 @@ class RewardCfg:
             v = getattr(self, f.name)
             if f.name in positive and v < 0:
                 raise ValueError(f"{f.name} is a reward_* term: its weight must be >= 0, got {v}")
-            if f.name not in positive and f.name not in ("foot_clearance_target", "only_positive") and v > 0:
+            if f.name not in positive and f.name not in _SETTINGS and v > 0:
                 raise ValueError(f"{f.name} is a cost_* term: its weight must be <= 0, got {v}")
         if not (0.0 < self.foot_clearance_target <= 0.5):
             raise ValueError(f"foot_clearance_target must be in (0, 0.5] m, got {self.foot_clearance_target}")
 
     @property
     def term_names(self) -> tuple[str, ...]:
-        return tuple(f.name for f in fields(self) if f.name not in ("foot_clearance_target", "only_positive"))
+        """Per-step terms in weight order (``termination`` is paid once by the env after a fall, not per step)."""
+        return tuple(f.name for f in fields(self) if f.name not in (*_SETTINGS, "termination"))
 
     @property
     def weights(self) -> tuple[float, ...]:
