@@ -6,6 +6,8 @@ from dataclasses import dataclass
 
 from dwqpp.envs.terrain_tiles import TileParams
 
+RUN_MARGIN = 1.2      # a tile's half-width must hold 1.2x the distance at the commanded speed
+
 
 @dataclass(frozen=True, kw_only=True)
 class Scenario:
@@ -28,8 +30,14 @@ class Scenario:
     def __post_init__(self) -> None:
         if not (0.0 <= self.vx <= 3.0):
             raise ValueError(f"vx must be in [0, 3] m/s, got {self.vx}")
+        if self.vx_max is not None and not (self.vx <= self.vx_max <= 3.0):
+            raise ValueError(f"vx_max must be in [vx={self.vx}, 3] m/s, got {self.vx_max}")
         if not (0.1 <= self.seconds <= 120.0):
             raise ValueError(f"seconds must be in [0.1, 120], got {self.seconds}")
+        reach = RUN_MARGIN * max(self.vx, self.vx_max or 0.0) * self.seconds
+        if self.tile_size / 2 < reach:     # past the tile (and its border) the terrain ends: a walker drops off it
+            raise ValueError(f"tile_size must be >= {2 * reach:.1f} m for vx up to {max(self.vx, self.vx_max or 0.0)}"
+                             f" m/s over {self.seconds} s (robots start at the centre), got {self.tile_size}")
 
 
 def linear_stairs(rise: float, run: float = 0.3, *, vx: float = 0.6, seconds: float = 10.0) -> Scenario:
@@ -55,24 +63,26 @@ def _continuous(name: str, rise: float) -> Scenario:
     """23 steps (6.9 m of flight) on a 16 m tile; success = on the last stair within the 20 s."""
     tile = TileParams(kind="linear_stairs", step_rise=rise, step_run=0.3, num_steps=23, start_offset=1.0)
     return Scenario(name=name, tile=tile, vx=0.6, seconds=20.0, goal_x=tile.start_offset + 22 * 0.3 + 0.15,
-                    goal_seconds=20.0)
+                    goal_seconds=20.0, tile_size=30.0)
 
 
 def discrete() -> Scenario:
     """Discrete obstacles 5-25 cm (Discrete), 20 s; success = not falling."""
     tile = TileParams(kind="discrete", obstacle_height_min=0.05, obstacle_height_max=0.25, platform_size=1.0,
-                      obstacle_count=30)
-    return Scenario(name="discrete", tile=tile, vx=0.6, seconds=20.0)
+                      obstacle_count=105)   # 30 per 16 m square (the density of the earlier 16 m tile) on 30 m
+    return Scenario(name="discrete", tile=tile, vx=0.6, seconds=20.0, tile_size=30.0)
 
 
 def flat() -> Scenario:
     """Flat ground, vx spread over [0.3, 1.0] m/s, 20 s: falls and tracking error (training issue protocol)."""
-    return Scenario(name="flat", tile=TileParams(kind="flat"), vx=0.3, vx_max=1.0, seconds=20.0)
+    return Scenario(name="flat", tile=TileParams(kind="flat"), vx=0.3, vx_max=1.0, seconds=20.0,
+                    tile_size=48.0)
 
 
 def rough() -> Scenario:
     """Rough ground (+-4 cm, the training grid at d = 0.3), vx over [0.3, 1.0] m/s, 20 s."""
-    return Scenario(name="rough", tile=TileParams(kind="rough", rough_height=0.04), vx=0.3, vx_max=1.0, seconds=20.0)
+    return Scenario(name="rough", tile=TileParams(kind="rough", rough_height=0.04), vx=0.3, vx_max=1.0, seconds=20.0,
+                    tile_size=48.0)
 
 
 def stair_sweep(runs: tuple[float, ...] = (0.3, 0.6), rises: tuple[float, ...] = (0.05, 0.10, 0.15, 0.20, 0.25, 0.30)

@@ -21,7 +21,7 @@ from torch import Tensor, nn
 from dwqpp.modules.fusion import HeightDecoder, MultiModalMixer, concat_latents
 from dwqpp.modules.memory_variants import ImplicitMemoryEncoder, newest_scan
 from dwqpp.modules.point_encoder import CONFIDENCE_KINDS, PointEncoder
-from dwqpp.modules.proprio_encoder import ProprioEncoder
+from dwqpp.modules.proprio_encoder import VELOCITY_INPUTS, ProprioEncoder
 from dwqpp.modules.reparam import GaussianHead, sample_eps
 
 VARIANTS = ("full", "no_memory", "implicit_memory", "no_fusion")
@@ -44,6 +44,7 @@ class ContextCfg:
     mixer_blocks: int = 1  # blocks in the proprio mixer
     proprio_mlp_hidden: tuple[int, ...] = (128, 64)  # "mlp" backbone widths
     velocity_hidden: int = 256  # velocity head FC width
+    velocity_input: str = "mu"  # velocity head reads "mu" (mu_p) or "z" (sampled z^p; collapses under beta = 5)
     decoder_hidden: tuple[int, ...] = (64, 128)  # o_{t+1} decoder
     point_widths: tuple[int, ...] = (64, 128)  # PointNet psi^e: 3 -> 64 -> 128
     confidence: str = "point"  # "point" (Eq. 4) | "none" (plain max-pool)
@@ -77,6 +78,8 @@ class ContextCfg:
                 raise ValueError(f"{name} must name at least one layer, got ()")
         if self.variant not in VARIANTS:
             raise ValueError(f"variant must be one of {VARIANTS}, got {self.variant!r}")
+        if self.velocity_input not in VELOCITY_INPUTS:
+            raise ValueError(f"velocity_input must be one of {VELOCITY_INPUTS}, got {self.velocity_input!r}")
         if self.proprio_backbone not in ("mixer", "mlp"):
             raise ValueError(f"proprio_backbone must be 'mixer' or 'mlp', got {self.proprio_backbone!r}")
         if self.confidence not in CONFIDENCE_KINDS:
@@ -145,6 +148,7 @@ def _proprio_encoder(cfg: ContextCfg) -> ProprioEncoder:
         channel_hidden=cfg.mixer_channel_hidden, mixer_layers=cfg.mixer_layers, mixer_blocks=cfg.mixer_blocks,
         mlp_hidden=cfg.proprio_mlp_hidden, velocity_hidden=cfg.velocity_hidden, decoder_hidden=cfg.decoder_hidden,
         velocity_dim=cfg.velocity_dim, sigma_min=cfg.sigma_min, sigma_max=cfg.sigma_max,
+        velocity_input=cfg.velocity_input,
     )  # fmt: skip
 
 

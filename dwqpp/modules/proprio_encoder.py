@@ -7,8 +7,12 @@ Choices (paper silent):
 - The history is fed as [N, D tokens, H channels] (features = tokens, frames = channels, as the paper says), one
   mixer block, flattened, then the Gaussian head. ``backbone="mlp"`` replaces the mixer by the plain MLP of the
   original DreamWaQ CENet (encoder 128-64, public DreamWaQ ports) for the blind baseline.
-- The velocity head reads the sampled z^p (the paper: "z^p is used ... for body velocity estimation via an additional
-  estimation layer"), i.e. mu_p when deterministic; FC 256 ELU -> 3.
+- The velocity head reads mu_p (``velocity_input="mu"``, default), FC 256 ELU -> 3. The paper says "z^p is used ...
+  for body velocity estimation via an additional estimation layer"; reading the *sampled* z^p (``"z"``) collapses
+  the estimator under beta = 5: the KL pushes sigma_p to 1, the sample is then noise, and v_hat fell to a constant
+  (measured on the blind checkpoint of session 2: v_hat_x 0.28-0.29 m/s whatever the true 0.36-0.71 m/s, KL 4e-4).
+  The mean keeps the information at almost no KL cost (a small mean shift, amplified by the head), as in the
+  original DreamWaQ CENet, whose velocity head is deterministic.
 - The decoder reads [z^p, v_hat] as in DreamWaQ, without detaching v_hat; MLP 64-128 ELU (DreamWaQ ports).
 """
 
@@ -22,6 +26,8 @@ from torch import Tensor, nn
 from dwqpp.modules.mixer import Mixer
 from dwqpp.modules.mlp import MLP
 from dwqpp.modules.reparam import GaussianHead, sample_eps
+
+VELOCITY_INPUTS = ("mu", "z")   # ProprioEncoder(velocity_input=...)
 
 
 class ProprioOutput(NamedTuple):
@@ -53,6 +59,7 @@ class ProprioEncoder(nn.Module):
         velocity_dim: size of v_hat (3).
         sigma_min: lower bound on sigma (Eq. 5).
         sigma_max: upper bound on sigma (Eq. 5).
+        velocity_input: what the velocity head reads, ``"mu"`` (mu_p) or ``"z"`` (the sampled z^p).
     """
 
     def __init__(
@@ -72,8 +79,12 @@ class ProprioEncoder(nn.Module):
         velocity_dim: int = 3,
         sigma_min: float = 0.0,
         sigma_max: float = 5.0,
+        velocity_input: str = "mu",
     ) -> None:
         super().__init__()
+        if velocity_input not in VELOCITY_INPUTS:
+            raise ValueError(f"velocity_input must be one of {VELOCITY_INPUTS}, got {velocity_input!r}")
+        self.velocity_input = velocity_input
         self.history, self.proprio_dim, self.latent_dim = history, proprio_dim, latent_dim
         self.backbone_kind = backbone
         if backbone == "mixer":
@@ -118,6 +129,6 @@ class ProprioEncoder(nn.Module):
         if eps is None or deterministic:
             eps = sample_eps(h, self.latent_dim, deterministic, generator)  # [N, Z]
         z, mu, sigma = self.head(h, eps=eps, deterministic=deterministic)  # [N, Z] x 3
-        v_hat = self.velocity_head(z)  # [N, 3]
+        v_hat = self.velocity_head(mu if self.velocity_input == "mu" else z)  # [N, 3]
         o_next_hat = self.decoder(torch.cat([z, v_hat], dim=-1))  # [N, D]
         return ProprioOutput(z, mu, sigma, v_hat, o_next_hat, eps)

@@ -83,4 +83,14 @@ def load_policy_state(path: str | Path) -> tuple[dict, TrainCfg]:
     if not path.exists():
         raise FileNotFoundError(f"checkpoint {path} does not exist")
     state = torch.load(path, map_location="cpu", weights_only=False)
-    return state["model"], state["config_obj"]
+    return state["model"], _upgrade_config(state["config_obj"])
+
+
+def _upgrade_config(cfg: TrainCfg) -> TrainCfg:
+    """Fields added after a checkpoint was written take the value that reproduces that checkpoint's networks.
+
+    A pickled frozen dataclass without a later field would silently read the class default instead.
+    """
+    if "velocity_input" not in vars(cfg.context):    # before session 3 the velocity head read the sampled z^p
+        object.__setattr__(cfg.context, "velocity_input", "z")
+    return cfg

@@ -85,7 +85,9 @@ class TrainCfg:
     ppo: PPOCfg = PPOCfg(desired_kl=0.0)   # fixed lr: the KL-adaptive schedule fell to 1e-5 and stalled (README)
     reward_curriculum: RewardCurriculumCfg = RewardCurriculumCfg()
     blind: bool = False              # DreamWaQ baseline: no exteroception at all
-    latent_noise: float = 1.0        # eps scale of the rollout latents: 1 = z ~ N(mu, sigma) (paper), 0 = z = mu
+    latent_noise: float = 0.0        # eps scale of the rollout latents: 1 = z ~ N(mu, sigma) (paper), 0 = z = mu:
+                                     # sampled latents collapsed to the prior under beta = 5 and beta_e -> 10 and
+                                     # the actor then read noise (README "Deviations"); the means keep information
     iterations: int = 1500           # PPO iterations (each = num_envs * steps_per_env frames)
     seed: int = 0
     out_dir: str = "runs/dreamwaqpp"

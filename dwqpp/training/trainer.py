@@ -32,7 +32,8 @@ from dwqpp.training.curve import plot_learning_curve
 METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_return", "episode_length",
            "track_err_xy", "terrain_level", "falls", "nonfinite_resets", "lr", "beta_p", "beta_e", "p_boot",
            "loss_objective", "loss_critic", "loss_entropy", "loss_estimation", "loss_vae_p", "loss_vae_e",
-           "loss_contrastive", "loss_versatility", "recon_p", "recon_e", "kl_approx", "kl_gauss", "skipped_updates")
+           "loss_contrastive", "loss_versatility", "recon_p", "recon_e", "kl_approx", "kl_gauss", "skipped_updates",
+           "estimation_rmse", "kl_p", "kl_p_active", "kl_e", "kl_e_active")
 
 
 class Trainer:

@@ -141,7 +141,8 @@ def _groups(enc: DreamWaQppEncoder, h_enc: HeightEncoder) -> dict[str, list[nn.P
     pe = enc.proprio
     extero = [*enc.points.parameters()] + ([*enc.implicit.lstm.parameters()] if enc.implicit is not None else [])
     return {
-        "proprio_backbone": [*pe.backbone.parameters(), *pe.head.parameters()],
+        "proprio_backbone": [*pe.backbone.parameters(), *pe.head.mu.parameters()],
+        "proprio_sigma": [*pe.head.log_sigma.parameters()],
         "velocity_head": [*pe.velocity_head.parameters()],
         "proprio_decoder": [*pe.decoder.parameters()],
         "extero": [*extero, *enc.extero_head.parameters()],
@@ -151,10 +152,10 @@ def _groups(enc: DreamWaQppEncoder, h_enc: HeightEncoder) -> dict[str, list[nn.P
     }
 
 
-ENCODER_ALL = {"proprio_backbone", "extero", "fusion"}
+ENCODER_ALL = {"proprio_backbone", "proprio_sigma", "extero", "fusion"}
 TRAINED = {  # loss -> parameter groups it must reach (all others: no gradient at all)
-    "estimation": {"proprio_backbone", "velocity_head"},  # Eq. 6
-    "vae_p": {"proprio_backbone", "velocity_head", "proprio_decoder"},  # Eq. 8; the decoder reads [z^p, v_hat]
+    "estimation": {"proprio_backbone", "velocity_head"},  # Eq. 6; v_hat reads mu_p, so not sigma_p
+    "vae_p": {"proprio_backbone", "proprio_sigma", "velocity_head", "proprio_decoder"},  # Eq. 8; decoder: [z^p, v_hat]
     "vae_e": ENCODER_ALL | {"height_decoder"},  # Eq. 9
     "contrastive": ENCODER_ALL | {"height_encoder"},  # Eq. 12: g_theta_h trains only here
 }
@@ -182,3 +183,22 @@ def test_gradient_routing(variant: str, loss: str) -> None:
                 assert p.grad is not None and p.grad.abs().sum() > 0, (group, p.shape)
             else:
                 assert p.grad is None, (group, p.shape)
+
+
+# --- velocity head input ---------------------------------------------------------------------------------------
+
+
+def test_velocity_head_reads_the_mean_not_the_sample() -> None:
+    """v_hat = f_v(mu_p) does not move with the latent noise; the literal f_v(z^p) does (the collapse under beta)."""
+    torch.manual_seed(0)
+    hist = torch.randn(6, 5, 45)
+    for kind, moves in (("mu", False), ("z", True)):
+        enc = ProprioEncoder(5, 45, 8, velocity_input=kind)
+        a = enc(hist, eps=torch.zeros(6, 8))
+        b = enc(hist, eps=torch.randn(6, 8))
+        assert torch.equal(a.mu, b.mu)
+        assert (not torch.allclose(a.v_hat, b.v_hat)) == moves, kind
+    with pytest.raises(ValueError, match="velocity_input"):
+        ProprioEncoder(5, 45, 8, velocity_input="sample")
+    with pytest.raises(ValueError, match="velocity_input"):
+        replace(ContextCfg(), velocity_input="sample")
