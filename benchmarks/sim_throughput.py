@@ -81,37 +81,45 @@ def time_env_and_ceiling(env: QuadrupedEnv, acts: torch.Tensor, warmup: int, nth
     return steps / t_env, steps / t_ceil
 
 
-def per_kind_cost(env: QuadrupedEnv, robots: int = 64, steps: int = 40) -> dict[str, float]:
-    """Physics microseconds per robot-substep on one thread, robots placed on tiles of one kind (all levels)."""
+def per_kind_cost(env: QuadrupedEnv, robots: int = 128, steps: int = 60, repeats: int = 3) -> dict[str, list[float]]:
+    """Physics microseconds per robot-substep on one thread, robots placed on tiles of one kind (all levels).
+
+    The physics is deterministic (fixed placements and joint targets), so what varies between calls is the machine:
+    every kind is timed ``repeats`` times, interleaved with the other kinds, and all timings are returned.
+    """
     t = env.terrain
-    out = {}
+    sims = {}
     g = torch.Generator().manual_seed(0)
     for kind in sorted(set(t.tile_types)):
         cols = [c for c, k in enumerate(t.tile_types) if k == kind]
-        sim = MujocoBatchBackend(env.model, env.index, robots, env.cfg.physics.substeps, 1, env.cfg.robot.kp,
-                                 env.cfg.robot.kd)
-        b = sim.batch
-        qpos = b.bind("qpos")
-        qpos[:] = env.model.qpos0
         lv = torch.randint(0, t.num_levels, (robots,), generator=g)
         cc = torch.tensor(cols)[torch.randint(0, len(cols), (robots,), generator=g)]
         xy = torch.tensor(t.tile_origins[lv.numpy(), cc.numpy(), :2]) + (torch.rand(robots, 2, generator=g) - 0.5) * 3
-        qpos[:, :2] = xy.double().numpy()
-        qpos[:, 2] = env.terrain_height(xy).double().numpy() + env.cfg.robot.spawn_height
-        qpos[:, env.index.joint_qpos] = env.cfg.robot.default_pose
-        if env.cfg.box_slots is not None:                  # each robot gets the terrain boxes around it
-            c, h, _ = select_boxes(env._boxes, xy, env.cfg.box_slots.window, env.cfg.box_slots.slots)
-            sim.set_boxes(torch.arange(robots), c, h)
-        b.forward()
-        ctrl = b.bind("ctrl")
-        acts = actions(robots, steps, seed=1)
-        q0 = np.asarray(env.cfg.robot.default_pose)
-        for i in range(steps):
-            if i == 5:
-                t0 = time.perf_counter()
-            ctrl[:, env.index.actuators] = q0 + 0.25 * acts[i].double().numpy()
-            b.step(nstep=env.cfg.physics.substeps)
-        out[kind] = (time.perf_counter() - t0) / ((steps - 5) * robots * env.cfg.physics.substeps) * 1e6
+        sims[kind] = xy
+    out: dict[str, list[float]] = {k: [] for k in sims}
+    acts = actions(robots, steps, seed=1)
+    q0 = np.asarray(env.cfg.robot.default_pose)
+    for _ in range(repeats):
+        for kind, xy in sims.items():
+            sim = MujocoBatchBackend(env.model, env.index, robots, env.cfg.physics.substeps, 1, env.cfg.robot.kp,
+                                     env.cfg.robot.kd)
+            b = sim.batch
+            qpos = b.bind("qpos")
+            qpos[:] = env.model.qpos0
+            qpos[:, :2] = xy.double().numpy()
+            qpos[:, 2] = env.terrain_height(xy).double().numpy() + env.cfg.robot.spawn_height
+            qpos[:, env.index.joint_qpos] = env.cfg.robot.default_pose
+            if env.cfg.box_slots is not None:                  # each robot gets the terrain boxes around it
+                c, h, _ = select_boxes(env._boxes, xy, env.cfg.box_slots.window, env.cfg.box_slots.slots)
+                sim.set_boxes(torch.arange(robots), c, h)
+            b.forward()
+            ctrl = b.bind("ctrl")
+            for i in range(steps):
+                if i == 5:
+                    t0 = time.perf_counter()
+                ctrl[:, env.index.actuators] = q0 + 0.25 * acts[i].double().numpy()
+                b.step(nstep=env.cfg.physics.substeps)
+            out[kind].append((time.perf_counter() - t0) / ((steps - 5) * robots * env.cfg.physics.substeps) * 1e6)
     return out
 
 
@@ -122,29 +130,34 @@ def main() -> None:
     p.add_argument("--warmup", type=int, default=10)
     p.add_argument("--nthread", type=int, default=2)
     p.add_argument("--torch-threads", type=int, default=1)
+    p.add_argument("--kinds-only", action="store_true", help="only the per-kind physics cost (no env throughput)")
+    p.add_argument("--repeats", type=int, default=3, help="timings per terrain kind, interleaved")
     args = p.parse_args()
     torch.set_num_threads(args.torch_threads)
     print(f"mujoco {mujoco.__version__}, torch {torch.__version__}, {args.nthread} physics threads, "
           f"{args.torch_threads} torch thread(s), {args.steps - args.warmup} timed steps")
     print(f"{'N':>6} {'variant':>10} {'env steps/s':>12} {'ceiling':>10} {'ratio':>6}")
     env = None
-    for n in args.num_envs:
+    for n in [] if args.kinds_only else args.num_envs:
         for camera in (False, True):
             env = make_env(n, camera, args.nthread)
             acts = actions(n, args.steps, seed=0)
             rate, ceil = time_env_and_ceiling(env, acts, args.warmup, args.nthread)
             name = "camera" if camera else "blind"
             print(f"{n:>6} {name:>10} {rate:>12.0f} {ceil:>10.0f} {rate / ceil:>6.2f}")
-    assert env is not None
+    env = env if env is not None else make_env(64, False, 1)
     cfg_phys = env.cfg.physics
     print(f"\nphysics per robot-substep, 1 thread ({cfg_phys.cone} cone, {cfg_phys.iterations} iterations, "
           f"{cfg_phys.ls_iterations} line-search):")
-    costs = per_kind_cost(env)
+    runs = per_kind_cost(env, repeats=args.repeats)
     props = dict(zip(env.cfg.terrain.tile_types, env.cfg.terrain.proportions, strict=True))
-    for kind, us in costs.items():
-        print(f"  {kind:>12}: {us:6.1f} us")
-    mix = sum(costs[k] * props.get(k, 0.0) for k in costs) / sum(props.get(k, 0.0) for k in costs)
-    print(f"  {'training mix':>12}: {mix:6.1f} us (weighted by the default column proportions)")
+    for kind, us in runs.items():
+        print(f"  {kind:>12}: {float(np.median(us)):6.1f} us  (median of {len(us)}: "
+              + " ".join(f"{u:.1f}" for u in us) + ")")
+    w = sum(props.get(k, 0.0) for k in runs)
+    mixes = [sum(runs[k][r] * props.get(k, 0.0) for k in runs) / w for r in range(args.repeats)]
+    print(f"  {'training mix':>12}: {float(np.median(mixes)):6.1f} us  (median of {len(mixes)}: "
+          + " ".join(f"{m:.1f}" for m in mixes) + "; weighted by the default column proportions)")
 
 
 

@@ -28,7 +28,7 @@ from dwqpp.envs.robot import RobotSpec, go1_spec
 from dwqpp.envs.rotations import quat_from_euler, quat_to_matrix, rotate_inverse, yaw_of
 from dwqpp.envs.scene import PhysicsCfg, build_scene
 from dwqpp.envs.sensors import HeightScanCfg, SensorCfg, height_scan_offsets, livox_rays, sensor_rays
-from dwqpp.envs.terrain import TerrainCfg, TerrainData, generate_terrain, height_at_torch
+from dwqpp.envs.terrain import TerrainCfg, TerrainData, generate_terrain, height_at_packed, pack_cells
 from dwqpp.envs.terrain_curriculum import update_levels
 
 BACKENDS = ("mujoco", "warp")     # mujoco.batch on CPU threads (backend.py) | MuJoCo Warp (warp_backend.py)
@@ -123,6 +123,7 @@ class QuadrupedEnv(EnvBase):
         self._jv = _as_index(index.joint_qvel)
         self._hf = torch.tensor(self.terrain.hfield, dtype=torch.float32)
         self._box = torch.tensor(self.terrain.box_raster, dtype=torch.float32)
+        self._cells = pack_cells(self._hf, self._box)                                     # [R-1, C-1, 5]
         self._scan_xy = height_scan_offsets(cfg.height_scan)                            # [G, 2]
         self._scan_xy_perp = torch.stack((-self._scan_xy[:, 1], self._scan_xy[:, 0]), -1)  # [G, 2] rotated +90 deg
         self._rays = sensor_rays(cfg.sensor)                                             # [P, 3] sensor frame
@@ -132,6 +133,8 @@ class QuadrupedEnv(EnvBase):
         self._tile_origins = torch.tensor(self.terrain.tile_origins, dtype=torch.float32)  # [L, C, 3]
         self._weights = torch.tensor(cfg.rewards.weights, dtype=torch.float32) * self.dt
         self._names = cfg.rewards.term_names
+        self._term_sums = torch.zeros(len(self._names), dtype=torch.float64)   # sum over steps of the robot mean
+        self._term_steps = 0
         self._boxes = torch.tensor(self.terrain.boxes, dtype=torch.float32)                 # [M, 6]
         self._slot_xy = torch.full((cfg.num_envs, 2), float("inf"))                       # centre of each selection
         self._alloc_state()
@@ -203,6 +206,22 @@ class QuadrupedEnv(EnvBase):
     def _set_seed(self, seed: int | None) -> None:
         self._gen.manual_seed(0 if seed is None else int(seed))
 
+    @property
+    def reward_term_names(self) -> tuple[str, ...]:
+        """Per-step reward terms, in weight order."""
+        return self._names
+
+    def pop_reward_terms(self) -> dict[str, float]:
+        """Mean weighted (x dt) value of every reward term per robot-step since the last call, then reset.
+
+        ``termination`` (paid once per fall) is not a per-step term; its share is the fall count x its weight x dt.
+        """
+        n = self._term_steps
+        out = {name: float(v) / n if n else float("nan") for name, v in zip(self._names, self._term_sums, strict=True)}
+        self._term_sums.zero_()
+        self._term_steps = 0
+        return out
+
     def set_reward_weights(self, weights: dict[str, float]) -> None:
         """Overwrite term weights (before x dt), e.g. from the Eq. 15 reward curriculum; unknown names raise."""
         for name, w in weights.items():
@@ -214,7 +233,7 @@ class QuadrupedEnv(EnvBase):
     def terrain_height(self, xy: Tensor) -> Tensor:
         """Exact terrain height under world points xy [..., 2] -> [...]."""
         t = self.terrain
-        return height_at_torch(self._hf, self._box, t.origin, t.resolution, xy)
+        return height_at_packed(self._cells, t.origin, t.resolution, xy)
 
     # ------------------------------------------------------------------------------------------------ reset
     def _reset(self, tensordict: TensorDictBase | None = None, **kwargs) -> TensorDictBase:
@@ -366,7 +385,11 @@ class QuadrupedEnv(EnvBase):
         self.prev_foot = feet
 
         terms = self._reward_terms(v, omega, g, qd, tau, qpos, feet, foot_vel, calf, thigh)
-        reward = (torch.stack(terms, -1) * self._weights).sum(-1)
+        weighted = torch.stack(terms, -1) * self._weights                            # [N, terms], x dt
+        reward = weighted.sum(-1)
+        ok = torch.isfinite(weighted).all(-1)                                        # blown-up robots are reset
+        self._term_sums += (weighted[ok].sum(0) / max(int(ok.sum()), 1)).double()
+        self._term_steps += 1
         if cfg.rewards.only_positive:
             reward = reward.clamp(min=0.0)
         self.last_qd = qd

@@ -64,6 +64,9 @@ class TerrainCfg:
     obstacle_count: int = 20
     max_gap_width: float = 1.0  # at d = 1 [m]
     gap_depth: float = 1.0  # [m]
+    max_box_size: float = 2.0  # terrain boxes are cut into pieces of at most this side [m]: MuJoCo tests every robot
+                               # geom within a box's bounding sphere, so an 8 m ground box costs narrow-phase tests
+                               # against the whole robot (benchmarks/RESULTS.md); 0 keeps them whole
 
     def __post_init__(self) -> None:
         def need(ok: bool, msg: str) -> None:
@@ -108,6 +111,8 @@ class TerrainCfg:
         need(0.0 < self.obstacle_size[0] <= self.obstacle_size[1] <= self.tile_size,
              f"obstacle_size must satisfy 0 < min <= max <= tile_size, got {self.obstacle_size}")  # fmt: skip
         need(self.obstacle_count >= 0, f"obstacle_count must be >= 0, got {self.obstacle_count}")
+        need(self.max_box_size == 0.0 or self.max_box_size >= self.resolution,
+             f"max_box_size must be 0 (no cutting) or >= resolution ({self.resolution}) m, got {self.max_box_size}")
         need(0.0 <= self.max_gap_width < self.tile_size / 2,
              f"max_gap_width must be in [0, tile_size/2) m, got {self.max_gap_width}")  # fmt: skip
         need(self.gap_depth >= 0.0, f"gap_depth must be >= 0 m, got {self.gap_depth}")
@@ -116,6 +121,11 @@ class TerrainCfg:
     def tile_cells(self) -> int:
         """Lattice cells per tile side."""
         return round(self.tile_size / self.resolution)
+
+    @property
+    def max_box_cells(self) -> int:
+        """Longest box side in lattice cells (0: boxes are not cut)."""
+        return round(self.max_box_size / self.resolution)
 
     @property
     def border_cells(self) -> int:
@@ -192,7 +202,24 @@ class TerrainData:
         return (xa, xa + self.tile_size, ya + col * self.tile_size, ya + (col + 1) * self.tile_size)
 
 
-def _assemble(grid: list[list[TileParams]], n: int, border: int, res: float, rng: np.random.Generator) -> TerrainData:
+def _split_boxes(cell: np.ndarray, top: np.ndarray, max_cells: int) -> tuple[np.ndarray, np.ndarray]:
+    """Cut half-open cell rectangles [M, 4] into pieces of at most ``max_cells`` per side (0: unchanged)."""
+    if max_cells <= 0 or len(cell) == 0:
+        return cell, top
+    out_c, out_t = [], []
+    for (a0, a1, b0, b1), t in zip(cell.tolist(), top.tolist(), strict=True):
+        na, nb = -(-(a1 - a0) // max_cells), -(-(b1 - b0) // max_cells)   # pieces per axis, near-equal sizes
+        ea = np.linspace(a0, a1, na + 1).round().astype(np.int64)
+        eb = np.linspace(b0, b1, nb + 1).round().astype(np.int64)
+        for i in range(na):
+            for j in range(nb):
+                out_c.append((ea[i], ea[i + 1], eb[j], eb[j + 1]))
+                out_t.append(t)
+    return np.array(out_c, dtype=np.int64).reshape(-1, 4), np.array(out_t, dtype=np.float64)
+
+
+def _assemble(grid: list[list[TileParams]], n: int, border: int, res: float, rng: np.random.Generator,
+              max_box_cells: int = 0) -> TerrainData:
     levels, cols = len(grid), len(grid[0])
     hf = np.zeros((levels * n + 2 * border + 1, cols * n + 2 * border + 1))  # [R, C]
     cells, tops = [], []
@@ -211,6 +238,7 @@ def _assemble(grid: list[list[TileParams]], n: int, border: int, res: float, rng
                 tops.append(np.array([0.0]))
     cell = np.concatenate(cells).reshape(-1, 4)  # [M, 4] global half-open cell ranges
     top = np.concatenate(tops)  # [M]
+    cell, top = _split_boxes(cell, top, max_box_cells)
     bottom = np.array([hf[a0 : a1 + 1, b0 : b1 + 1].min() for a0, a1, b0, b1 in cell])  # [M] rests on the hfield
     keep = top > bottom  # a box buried under the heightfield changes nothing: drop it
     cell, top, bottom = cell[keep], top[keep], bottom[keep]
@@ -244,7 +272,7 @@ def generate_terrain(cfg: TerrainCfg, *, rng: np.random.Generator) -> TerrainDat
     """Build the curriculum grid: rows = difficulty levels along x, columns = kinds along y (legged_gym layout)."""
     kinds = cfg.columns
     grid = [[tile_params(cfg, k, d) for k in kinds] for d in cfg.difficulties]
-    return _assemble(grid, cfg.tile_cells, cfg.border_cells, cfg.resolution, rng)
+    return _assemble(grid, cfg.tile_cells, cfg.border_cells, cfg.resolution, rng, cfg.max_box_cells)
 
 
 def single_tile_terrain(
@@ -261,7 +289,7 @@ def single_tile_terrain(
     """
     cfg = TerrainCfg(num_levels=1, num_cols=1) if cfg is None else cfg
     params = tile_params(cfg, tile, difficulty) if isinstance(tile, str) else tile
-    return _assemble([[params]], cfg.tile_cells, cfg.border_cells, cfg.resolution, rng)
+    return _assemble([[params]], cfg.tile_cells, cfg.border_cells, cfg.resolution, rng, cfg.max_box_cells)
 
 
 def height_at(data: TerrainData, xy: np.ndarray) -> np.ndarray:
@@ -310,6 +338,33 @@ def height_at_torch(hfield: Tensor, box: Tensor, origin: tuple[float, float], re
     h11 = flat[cols + 1 :].index_select(0, k)
     z = torch.addcmul(h00, a, h_mid - h00).addcmul_(b, h11 - h_mid)  # [P]
     return torch.maximum(z, box.reshape(-1).index_select(0, k_box)).reshape(xy.shape[:-1])
+
+
+def pack_cells(hfield: Tensor, box: Tensor) -> Tensor:
+    """Per raster cell (i, j) the row (h00, h10, h01, h11, box top): [R-1, C-1, 5], for :func:`height_at_packed`."""
+    return torch.stack((hfield[:-1, :-1], hfield[1:, :-1], hfield[:-1, 1:], hfield[1:, 1:], box), -1).contiguous()
+
+
+def height_at_packed(cells: Tensor, origin: tuple[float, float], res: float, xy: Tensor) -> Tensor:
+    """:func:`height_at_torch` from :func:`pack_cells` rows: ONE gather of 5 contiguous floats per point instead of
+    five scattered ones (the 191k-point height scan misses the cache on every gather). Bit-identical results.
+
+    cells [R-1, C-1, 5], xy [..., 2] -> [...].
+    """
+    rows, cols = cells.shape[0] + 1, cells.shape[1] + 1
+    fx = ((xy[..., 0] - origin[0]) / res).clamp_(0.0, rows - 1).reshape(-1)  # [P] lattice coordinates
+    fy = ((xy[..., 1] - origin[1]) / res).clamp_(0.0, cols - 1).reshape(-1)
+    i = fx.floor().clamp_(max=rows - 2)
+    j = fy.floor().clamp_(max=cols - 2)
+    u, v = fx.sub_(i), fy.sub_(j)  # [P] in [0, 1]
+    lower = u >= v
+    a, b = torch.maximum(u, v), torch.minimum(u, v)
+    k = (i * (cols - 1) + j).int()  # [P] cell index (float arithmetic exact below 2^24 cells)
+    q = cells.reshape(-1, 5).index_select(0, k)  # [P, 5]
+    h00, h10, h01, h11, top = q.unbind(-1)
+    h_mid = torch.where(lower, h10, h01)
+    z = torch.addcmul(h00, a, h_mid - h00).addcmul_(b, h11 - h_mid)  # [P]
+    return torch.maximum(z, top).reshape(xy.shape[:-1])
 
 
 def mujoco_hfield(

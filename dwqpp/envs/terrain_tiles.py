@@ -11,9 +11,11 @@ Evaluation kinds ``linear_stairs`` and ``ramp`` rise along +x only, starting ``s
 
 Geometry rules (exact on the lattice; ``run``, sizes and offsets are rounded to whole cells):
     stairs (pyramid): the outer band of width ``run`` stays at 0, then square rings of width ``run``, the innermost
-        square (>= ``platform_size``) is the centre platform. Down: one solid box per step, nested (top k*rise).
+        square (>= ``platform_size``) is the centre platform. Down: a ring of 4 boxes per step (top k*rise) around
+        the platform box (top S*rise).
         Up: the heightfield is a pit at -S*rise over the stair square, rings are 4 boxes each (top -k*rise), and a
-        one-cell frame box (top 0) hides the one-cell heightfield wall at the pit rim.
+        one-cell frame box (top 0) hides the one-cell heightfield wall at the pit rim; the centre platform (the pit
+        floor) is a box too, over heightfield lowered by ``PIT_DEPTH`` (box contacts are cheaper).
     slope (pyramid frustum): h = ±slope * min(distance to the tile edge, (tile - platform)/2), each face planar.
     gap: a square moat of rim-to-rim width ``gap_width`` around the platform; its walls slope within one cell.
     discrete: ``obstacle_count`` boxes with sides U{size range} and tops U(h_min, h_max), clear of the platform.
@@ -94,6 +96,9 @@ class TileGeom:
     tops: np.ndarray
 
 
+PIT_DEPTH = -0.5  # heightfield under the box floor of a stairs-up pit, below the floor [m]
+
+
 def _cells(length: float, res: float) -> int:
     """Length [m] -> whole lattice cells (rounded)."""
     return round(length / res + 1e-9)
@@ -141,13 +146,19 @@ def _stairs(p: TileParams, n: int, res: float, up: bool) -> TileGeom:
     h = np.zeros((n + 1, n + 1))
     if steps == 0:
         return _geom(h, [])
-    if not up:  # centre high: nested solid boxes, one per step
-        return _geom(h, [(k * r, n - k * r, k * r, n - k * r, k * p.step_rise) for k in range(1, steps + 1)])
-    h[r : n - r + 1, r : n - r + 1] = -steps * p.step_rise  # the pit floor is the centre platform
+    if not up:  # centre high: a ring of 4 boxes per step and the platform box, none inside another (nested solid
+        # boxes all pass the bounding-sphere test against every robot geom: 2.5x the narrow-phase cost of flat ground)
+        boxes = [b for k in range(1, steps) for b in _ring(n, k * r, (k + 1) * r, k * p.step_rise)]
+        a = steps * r
+        return _geom(h, [*boxes, (a, n - a, a, n - a, steps * p.step_rise)])
+    floor = -steps * p.step_rise
+    h[r : n - r + 1, r : n - r + 1] = floor  # the pit, under the rings
+    a = steps * r  # the centre platform [a, n - a)^2 is a box (box contacts cost less than heightfield ones) over a
+    h[a + 1 : n - a, a + 1 : n - a] = floor + PIT_DEPTH  # hidden heightfield; its rim vertices keep the floor height
     boxes = _ring(n, r - 1, r, 0.0)  # frame hiding the heightfield rim wall
     for k in range(1, steps):
         boxes += _ring(n, k * r, (k + 1) * r, -k * p.step_rise)
-    return _geom(h, boxes)
+    return _geom(h, [*boxes, (a, n - a, a, n - a, floor)])
 
 
 def _slope(p: TileParams, n: int, res: float, up: bool, rng: np.random.Generator) -> TileGeom:

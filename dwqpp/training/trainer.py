@@ -61,6 +61,8 @@ class Trainer:
         if cfg.resume and (self.out / "checkpoint.pt").exists():
             load_checkpoint(self.out / "checkpoint.pt", self)
         self.base_env.set_reward_weights(self.curriculum.weights())
+        self._fields = METRICS + tuple(f"rew_{n}" for n in self.base_env.reward_term_names)   # metrics.csv columns
+        self._upgrade_metrics_csv()
         self._loggers = [CSVLogger("log", log_dir=str(self.out)), TensorboardLogger("tb", log_dir=str(self.out))]
 
     @property
@@ -147,10 +149,11 @@ class Trainer:
                         sums[key] = sums.get(key, 0.0) + sum(w * float(o[key].detach()) for w, o in parts)
                 count += 1
         means = {k: v / max(count, 1) for k, v in sums.items()}
+        terms = {f"rew_{k}": v for k, v in self.base_env.pop_reward_terms().items()}   # local collector's env only
         sched = self.loss.end_of_iteration(recon_p=means.get("recon_p"), recon_e=means.get("recon_e"),
                                            returns=stats.pop("_returns"))
         self.base_env.set_reward_weights(self.curriculum.step())
-        return stats | means | sched | {"lr": self.lr, "skipped_updates": skipped}
+        return stats | means | sched | terms | {"lr": self.lr, "skipped_updates": skipped}
 
     def _adapt_lr(self, kl: float) -> None:
         """rsl_rl's KL-adaptive step size: lr / 1.5 above 2 x desired KL, x 1.5 below half of it."""
@@ -195,14 +198,32 @@ class Trainer:
         }
 
     # ------------------------------------------------------------------------------------------------ logging
+    def _upgrade_metrics_csv(self) -> None:
+        """A resumed run whose metrics.csv has other columns (older version) is rewritten with the new ones first."""
+        path = self.out / "metrics.csv"
+        if not path.exists():
+            return
+        with path.open(newline="") as f:
+            reader = csv.DictReader(f)
+            old, rows = tuple(reader.fieldnames or ()), list(reader)
+        if old == self._fields:
+            return
+        self._fields = self._fields + tuple(k for k in old if k not in self._fields)
+        tmp = path.with_suffix(".csv.tmp")
+        with tmp.open("w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=self._fields)
+            w.writeheader()
+            w.writerows({k: r.get(k, "nan") for k in self._fields} for r in rows)
+        tmp.replace(path)
+
     def _log(self, row: dict[str, float]) -> None:
         path = self.out / "metrics.csv"
         new = not path.exists()
         with path.open("a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=METRICS, extrasaction="ignore")
+            w = csv.DictWriter(f, fieldnames=self._fields, extrasaction="ignore")
             if new:
                 w.writeheader()
-            w.writerow({k: row.get(k, float("nan")) for k in METRICS})
+            w.writerow({k: row.get(k, float("nan")) for k in self._fields})
         for logger in self._loggers:
             for k, v in row.items():
                 if isinstance(v, float | int) and math.isfinite(float(v)):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import mujoco
 import numpy as np
@@ -12,6 +13,7 @@ from tensordict import TensorDict
 from torchrl.envs.utils import check_env_specs
 
 from dwqpp.envs import layout
+from dwqpp.envs import rewards as R
 from dwqpp.envs.quadruped import QuadrupedCfg, QuadrupedEnv
 from dwqpp.envs.randomization import RandomizationCfg, physics_extremes
 from dwqpp.envs.terrain import TerrainCfg, single_tile_terrain
@@ -206,3 +208,20 @@ def test_fall_penalty_is_paid_once_by_the_fallen_robot_only() -> None:
     assert outs[1]["terminated"][:, 0].tolist() == [False, True, False, False]
     diff = (outs[1]["reward"] - outs[0]["reward"])[:, 0]
     assert torch.allclose(diff, torch.tensor([0.0, -200.0 * 0.02, 0.0, 0.0]), atol=1e-6)
+
+
+def test_reward_term_means_add_up_to_the_reward() -> None:
+    """pop_reward_terms: the per-term means of the weighted terms sum to the mean step reward (no falls, unclipped)."""
+    env = small_env(6, camera=False, rewards=R.RewardCfg(only_positive=False))
+    td = env.reset()
+    rewards = []
+    for _ in range(3):
+        td["action"] = 0.1 * torch.randn(6, 12)
+        td = env.step(td)
+        assert not td["next", "terminated"].any()
+        rewards.append(td["next", "reward"].mean())
+        td = td["next"]
+    terms = env.pop_reward_terms()
+    assert set(terms) == set(env.reward_term_names)
+    assert abs(sum(terms.values()) - float(torch.stack(rewards).mean())) < 1e-6
+    assert all(math.isnan(v) for v in env.pop_reward_terms().values())   # reset by the call

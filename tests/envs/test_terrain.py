@@ -19,8 +19,10 @@ from dwqpp.envs.terrain import (
     TerrainData,
     generate_terrain,
     height_at,
+    height_at_packed,
     height_at_torch,
     mujoco_hfield,
+    pack_cells,
     single_tile_terrain,
     terrain_mesh,
     terrain_tensors,
@@ -200,7 +202,8 @@ def test_difficulty_monotone(kind: str) -> None:
 
 
 def test_discrete_obstacles_in_range_and_clear_of_platform() -> None:
-    data = single_tile_terrain("discrete", difficulty=1.0, rng=np.random.default_rng(1))
+    whole = TerrainCfg(num_levels=1, num_cols=1, max_box_size=0.0)                     # boxes not cut into pieces
+    data = single_tile_terrain("discrete", difficulty=1.0, cfg=whole, rng=np.random.default_rng(1))
     obstacles = data.boxes[data.boxes[:, 3] < data.tile_size / 2 - 1e-6]           # minus the ground box
     tops = obstacles[:, 2] + obstacles[:, 5]
     assert len(tops) == 20 and (tops >= 0.05 - 1e-6).all() and (tops <= 0.25 + 1e-6).all()
@@ -270,3 +273,30 @@ def test_all_kinds_build_and_spawn_on_the_ground() -> None:
         x, y, z = data.tile_origins[0, 0]
         assert z == pytest.approx(height_at(data, np.array([x, y])), abs=1e-6)
         assert not data.hfield.flags.writeable
+
+
+def test_cutting_boxes_keeps_the_surface() -> None:
+    """max_box_size cuts every terrain box into pieces of at most that side; the height function is unchanged."""
+    def grid(size: float) -> TerrainData:
+        return generate_terrain(TerrainCfg(num_levels=3, num_cols=8, max_box_size=size), rng=np.random.default_rng(3))
+
+    whole, cut = grid(0.0), grid(1.0)
+    assert len(cut.boxes) > len(whole.boxes)
+    assert (cut.boxes[:, 3:5] <= 0.5 + 1e-6).all() and (whole.boxes[:, 3:5] > 0.5).any()
+    np.testing.assert_array_equal(cut.box_raster, whole.box_raster)
+    xy = np.random.default_rng(0).uniform(whole.origin, np.array(whole.origin) + 20.0, size=(5000, 2))
+    np.testing.assert_array_equal(height_at(cut, xy), height_at(whole, xy))
+    with pytest.raises(ValueError, match="max_box_size"):
+        TerrainCfg(max_box_size=0.01)
+
+
+def test_packed_height_lookup_is_bit_identical() -> None:
+    """height_at_packed (one gather per point) equals height_at_torch everywhere, also outside the grid (clamped)."""
+    data = _mixed_grid()
+    hf, box = terrain_tensors(data)
+    lo = torch.tensor(data.origin) - 1.0
+    hi = torch.tensor(data.origin) + torch.tensor(data.hfield.shape) * data.resolution + 1.0
+    xy = lo + (hi - lo) * torch.rand(4, 500, 2, generator=torch.Generator().manual_seed(0))   # [4, 500, 2]
+    ref = height_at_torch(hf, box, data.origin, data.resolution, xy.clone())
+    out = height_at_packed(pack_cells(hf, box), data.origin, data.resolution, xy.clone())
+    assert out.shape == (4, 500) and torch.equal(out, ref)

@@ -1,0 +1,32 @@
+"""Checkpoint loading: configs pickled before a field existed keep the behaviour they were trained with."""
+
+from __future__ import annotations
+
+from dwqpp.training.checkpoint import _upgrade_config
+from dwqpp.training.config import TrainCfg
+
+
+def test_old_config_keeps_the_sampled_velocity_input() -> None:
+    cfg = TrainCfg()
+    assert cfg.context.velocity_input == "mu"
+    object.__delattr__(cfg.context, "velocity_input")     # what unpickling a pre-session-3 ContextCfg gives
+    assert cfg.context.velocity_input == "mu"              # the class default would silently change the networks
+    assert _upgrade_config(cfg).context.velocity_input == "z"
+    fresh = TrainCfg()
+    assert _upgrade_config(fresh).context.velocity_input == "mu"
+
+
+def test_resumed_metrics_csv_gets_the_new_columns(tmp_path) -> None:
+    """A metrics.csv written by an older version is rewritten with the current columns (old rows: nan) on resume."""
+    import csv
+    from types import SimpleNamespace
+
+    from dwqpp.training.trainer import Trainer
+
+    path = tmp_path / "metrics.csv"
+    path.write_text("iteration,frames,gone\n1,10,x\n2,20,y\n")
+    fake = SimpleNamespace(out=tmp_path, _fields=("iteration", "frames", "rew_new"))
+    Trainer._upgrade_metrics_csv(fake)
+    rows = list(csv.DictReader(path.open()))
+    assert fake._fields == ("iteration", "frames", "rew_new", "gone")
+    assert [r["iteration"] for r in rows] == ["1", "2"] and rows[1]["rew_new"] == "nan" and rows[1]["gone"] == "y"
