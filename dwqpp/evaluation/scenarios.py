@@ -60,7 +60,7 @@ def stairs_hard() -> Scenario:
 
 
 def _continuous(name: str, rise: float) -> Scenario:
-    """23 steps (6.9 m of flight) on a 16 m tile; success = on the last stair within the 20 s."""
+    """23 steps (6.9 m of flight) on a 30 m tile; success = on the last stair within the 20 s."""
     tile = TileParams(kind="linear_stairs", step_rise=rise, step_run=0.3, num_steps=23, start_offset=1.0)
     return Scenario(name=name, tile=tile, vx=0.6, seconds=20.0, goal_x=tile.start_offset + 22 * 0.3 + 0.15,
                     goal_seconds=20.0, tile_size=30.0)
