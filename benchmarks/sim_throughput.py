@@ -88,19 +88,19 @@ def per_kind_cost(env: QuadrupedEnv, robots: int = 128, steps: int = 60, repeats
     every kind is timed ``repeats`` times, interleaved with the other kinds, and all timings are returned.
     """
     t = env.terrain
-    sims = {}
+    placements: dict[str, torch.Tensor] = {}                     # kind -> robot xy [robots, 2]
     g = torch.Generator().manual_seed(0)
     for kind in sorted(set(t.tile_types)):
         cols = [c for c, k in enumerate(t.tile_types) if k == kind]
         lv = torch.randint(0, t.num_levels, (robots,), generator=g)
         cc = torch.tensor(cols)[torch.randint(0, len(cols), (robots,), generator=g)]
         xy = torch.tensor(t.tile_origins[lv.numpy(), cc.numpy(), :2]) + (torch.rand(robots, 2, generator=g) - 0.5) * 3
-        sims[kind] = xy
-    out: dict[str, list[float]] = {k: [] for k in sims}
+        placements[kind] = xy
+    out: dict[str, list[float]] = {k: [] for k in placements}
     acts = actions(robots, steps, seed=1)
     q0 = np.asarray(env.cfg.robot.default_pose)
     for _ in range(repeats):
-        for kind, xy in sims.items():
+        for kind, xy in placements.items():
             sim = MujocoBatchBackend(env.model, env.index, robots, env.cfg.physics.substeps, 1, env.cfg.robot.kp,
                                      env.cfg.robot.kd)
             b = sim.batch

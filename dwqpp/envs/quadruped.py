@@ -387,8 +387,11 @@ class QuadrupedEnv(EnvBase):
         terms = self._reward_terms(v, omega, g, qd, tau, qpos, feet, foot_vel, calf, thigh)
         weighted = torch.stack(terms, -1) * self._weights                            # [N, terms], x dt
         reward = weighted.sum(-1)
-        ok = torch.isfinite(weighted).all(-1)                                        # blown-up robots are reset
-        self._term_sums += (weighted[ok].sum(0) / max(int(ok.sum()), 1)).double()
+        if _all_finite(weighted):                                                    # per-term logging
+            self._term_sums += weighted.mean(0).double()
+        else:                                                                        # blown-up robots are reset
+            ok = torch.isfinite(weighted).all(-1)
+            self._term_sums += (weighted[ok].sum(0) / max(int(ok.sum()), 1)).double()
         self._term_steps += 1
         if cfg.rewards.only_positive:
             reward = reward.clamp(min=0.0)

@@ -314,29 +314,38 @@ def terrain_tensors(data: TerrainData, device: torch.device | str = "cpu") -> tu
             torch.tensor(data.box_raster, dtype=torch.float32, device=device))  # fmt: skip
 
 
-def height_at_torch(hfield: Tensor, box: Tensor, origin: tuple[float, float], res: float, xy: Tensor) -> Tensor:
-    """Torch twin of :func:`height_at`: hfield [R, C], box [R-1, C-1], xy [..., 2] -> [...] (no loops).
-
-    On a triangle z = h00 + a*(h_mid - h00) + b*(h11 - h_mid) with a = max(u, v), b = min(u, v), h_mid = h10 if
-    u >= v else h01. Neighbour vertices are gathered through shifted views of the flat heightfield, so one int32
-    index serves all four; float32 index arithmetic is exact below 2^24 vertices (the default grid has 4.6M).
-    """
-    rows, cols = hfield.shape
+def _lattice(xy: Tensor, origin: tuple[float, float], res: float, rows: int, cols: int
+             ) -> tuple[Tensor, Tensor, Tensor, Tensor]:
+    """Cell (i, j) as floats and in-cell coordinates (u, v) in [0, 1] of xy [..., 2] on a [rows, cols] vertex
+    lattice, clamped to its edge. Returns four [P] tensors (P = xy.numel() / 2)."""
     fx = ((xy[..., 0] - origin[0]) / res).clamp_(0.0, rows - 1).reshape(-1)  # [P] lattice coordinates
     fy = ((xy[..., 1] - origin[1]) / res).clamp_(0.0, cols - 1).reshape(-1)
     i = fx.floor().clamp_(max=rows - 2)
     j = fy.floor().clamp_(max=cols - 2)
-    u, v = fx.sub_(i), fy.sub_(j)  # [P] in [0, 1]
-    lower = u >= v  # triangle (i,j)-(i+1,j)-(i+1,j+1); else (i,j)-(i,j+1)-(i+1,j+1)
-    a, b = torch.maximum(u, v), torch.minimum(u, v)
+    return i, j, fx.sub_(i), fy.sub_(j)
+
+
+def _triangle(h00: Tensor, h10: Tensor, h01: Tensor, h11: Tensor, u: Tensor, v: Tensor) -> Tensor:
+    """MuJoCo's triangulation of a cell: z = h00 + a*(h_mid - h00) + b*(h11 - h_mid), a = max(u, v),
+    b = min(u, v), h_mid = h10 if u >= v (triangle (i,j)-(i+1,j)-(i+1,j+1)) else h01. All [P]."""
+    h_mid = torch.where(u >= v, h10, h01)
+    return torch.addcmul(h00, torch.maximum(u, v), h_mid - h00).addcmul_(torch.minimum(u, v), h11 - h_mid)
+
+
+def height_at_torch(hfield: Tensor, box: Tensor, origin: tuple[float, float], res: float, xy: Tensor) -> Tensor:
+    """Torch twin of :func:`height_at`: hfield [R, C], box [R-1, C-1], xy [..., 2] -> [...] (no loops).
+
+    Neighbour vertices are gathered through shifted views of the flat heightfield, so one int32 index serves all
+    four; float32 index arithmetic is exact below 2^24 vertices (the default grid has 4.6M).
+    """
+    rows, cols = hfield.shape
+    i, j, u, v = _lattice(xy, origin, res, rows, cols)
     kf = i * cols + j  # [P] flat index of vertex (i, j), as float
     k = kf.int()
     k_box = kf.sub_(i).int()  # cell (i, j) of the [R-1, C-1] raster: i*(C-1) + j
     flat = hfield.reshape(-1)
-    h00 = flat.index_select(0, k)
-    h_mid = torch.where(lower, flat[cols:].index_select(0, k), flat[1:].index_select(0, k))  # h10 or h01
-    h11 = flat[cols + 1 :].index_select(0, k)
-    z = torch.addcmul(h00, a, h_mid - h00).addcmul_(b, h11 - h_mid)  # [P]
+    z = _triangle(flat.index_select(0, k), flat[cols:].index_select(0, k), flat[1:].index_select(0, k),
+                  flat[cols + 1 :].index_select(0, k), u, v)  # [P]
     return torch.maximum(z, box.reshape(-1).index_select(0, k_box)).reshape(xy.shape[:-1])
 
 
@@ -351,20 +360,10 @@ def height_at_packed(cells: Tensor, origin: tuple[float, float], res: float, xy:
 
     cells [R-1, C-1, 5], xy [..., 2] -> [...].
     """
-    rows, cols = cells.shape[0] + 1, cells.shape[1] + 1
-    fx = ((xy[..., 0] - origin[0]) / res).clamp_(0.0, rows - 1).reshape(-1)  # [P] lattice coordinates
-    fy = ((xy[..., 1] - origin[1]) / res).clamp_(0.0, cols - 1).reshape(-1)
-    i = fx.floor().clamp_(max=rows - 2)
-    j = fy.floor().clamp_(max=cols - 2)
-    u, v = fx.sub_(i), fy.sub_(j)  # [P] in [0, 1]
-    lower = u >= v
-    a, b = torch.maximum(u, v), torch.minimum(u, v)
-    k = (i * (cols - 1) + j).int()  # [P] cell index (float arithmetic exact below 2^24 cells)
-    q = cells.reshape(-1, 5).index_select(0, k)  # [P, 5]
-    h00, h10, h01, h11, top = q.unbind(-1)
-    h_mid = torch.where(lower, h10, h01)
-    z = torch.addcmul(h00, a, h_mid - h00).addcmul_(b, h11 - h_mid)  # [P]
-    return torch.maximum(z, top).reshape(xy.shape[:-1])
+    i, j, u, v = _lattice(xy, origin, res, cells.shape[0] + 1, cells.shape[1] + 1)
+    k = (i * cells.shape[1] + j).int()  # [P] cell index (float arithmetic exact below 2^24 cells)
+    h00, h10, h01, h11, top = cells.reshape(-1, 5).index_select(0, k).unbind(-1)  # [P] each
+    return torch.maximum(_triangle(h00, h10, h01, h11, u, v), top).reshape(xy.shape[:-1])
 
 
 def mujoco_hfield(

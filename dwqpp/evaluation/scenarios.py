@@ -34,10 +34,11 @@ class Scenario:
             raise ValueError(f"vx_max must be in [vx={self.vx}, 3] m/s, got {self.vx_max}")
         if not (0.1 <= self.seconds <= 120.0):
             raise ValueError(f"seconds must be in [0.1, 120], got {self.seconds}")
-        reach = RUN_MARGIN * max(self.vx, self.vx_max or 0.0) * self.seconds
+        top_speed = max(self.vx, self.vx_max or 0.0)
+        reach = RUN_MARGIN * top_speed * self.seconds
         if self.tile_size / 2 < reach:     # past the tile (and its border) the terrain ends: a walker drops off it
-            raise ValueError(f"tile_size must be >= {2 * reach:.1f} m for vx up to {max(self.vx, self.vx_max or 0.0)}"
-                             f" m/s over {self.seconds} s (robots start at the centre), got {self.tile_size}")
+            raise ValueError(f"tile_size must be >= {2 * reach:.1f} m for vx up to {top_speed} m/s over "
+                             f"{self.seconds} s (robots start at the centre), got {self.tile_size}")
 
 
 def linear_stairs(rise: float, run: float = 0.3, *, vx: float = 0.6, seconds: float = 10.0) -> Scenario:
