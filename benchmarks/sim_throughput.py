@@ -129,13 +129,15 @@ def main() -> None:
     p.add_argument("--steps", type=int, default=60)
     p.add_argument("--warmup", type=int, default=10)
     p.add_argument("--nthread", type=int, default=2)
-    p.add_argument("--torch-threads", type=int, default=1)
+    p.add_argument("--torch-threads", type=int, default=0,
+                   help="intra-op threads of the env's tensor work (0: torch's default, every core)")
     p.add_argument("--kinds-only", action="store_true", help="only the per-kind physics cost (no env throughput)")
     p.add_argument("--repeats", type=int, default=3, help="timings per terrain kind, interleaved")
     args = p.parse_args()
-    torch.set_num_threads(args.torch_threads)
+    if args.torch_threads > 0:
+        torch.set_num_threads(args.torch_threads)
     print(f"mujoco {mujoco.__version__}, torch {torch.__version__}, {args.nthread} physics threads, "
-          f"{args.torch_threads} torch thread(s), {args.steps - args.warmup} timed steps")
+          f"{torch.get_num_threads()} torch thread(s), {args.steps - args.warmup} timed steps")
     print(f"{'N':>6} {'variant':>10} {'env steps/s':>12} {'ceiling':>10} {'ratio':>6}")
     env = None
     for n in [] if args.kinds_only else args.num_envs:

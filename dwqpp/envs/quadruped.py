@@ -19,7 +19,7 @@ from torchrl.envs import EnvBase
 from dwqpp.envs import layout
 from dwqpp.envs import rewards as R
 from dwqpp.envs.backend import MujocoBatchBackend, SimBackend
-from dwqpp.envs.box_slots import BoxSlotCfg, select_boxes
+from dwqpp.envs.box_slots import BoxSlotCfg, build_box_grid, select_boxes
 from dwqpp.envs.commands import CommandCfg, sample_commands
 from dwqpp.envs.observations import GRAVITY_WORLD, PRIVILEGED_DIM, base_state, privileged_obs, proprio_obs
 from dwqpp.envs.randomization import RandomizationCfg, sample_physics
@@ -136,6 +136,8 @@ class QuadrupedEnv(EnvBase):
         self._term_sums = torch.zeros(len(self._names), dtype=torch.float64)   # sum over steps of the robot mean
         self._term_steps = 0
         self._boxes = torch.tensor(self.terrain.boxes, dtype=torch.float32)                 # [M, 6]
+        self._box_grid = (build_box_grid(self._boxes, cfg.box_slots.window)                 # [Gx, Gy, L] lists
+                          if cfg.box_slots is not None else None)
         self._slot_xy = torch.full((cfg.num_envs, 2), float("inf"))                       # centre of each selection
         self._alloc_state()
         self._make_specs()
@@ -312,7 +314,7 @@ class QuadrupedEnv(EnvBase):
         slots = self.cfg.box_slots
         if slots is None:
             return
-        centres, halfs, count = select_boxes(self._boxes, xy, slots.window, slots.slots)
+        centres, halfs, count = select_boxes(self._boxes, xy, slots.window, slots.slots, grid=self._box_grid)
         self.sim.set_boxes(ids, centres, halfs)
         self._slot_xy[ids] = xy
         self.info["box_overflow"][ids] = torch.maximum(self.info["box_overflow"][ids],
@@ -500,8 +502,8 @@ class QuadrupedEnv(EnvBase):
         v = rotate_inverse(quat, qvel_s[:, -1, 0:3])                                   # body frame (base_state)
         yaw = yaw_of(quat)
         c, s = yaw.cos()[:, None, None], yaw.sin()[:, None, None]                      # [N, 1, 1]
-        # world xy of the yaw-rotated grid: (c*ox - s*oy, s*ox + c*oy) + p, as c*(ox, oy) + s*(-oy, ox) + p
-        xy = (c * self._scan_xy).add_(s * self._scan_xy_perp).add_(qpos[:, None, :2])   # [N, G, 2]
+        # world xy of the yaw-rotated grid: (c*ox - s*oy, s*ox + c*oy) + p, as p + c*(ox, oy) + s*(-oy, ox)
+        xy = torch.addcmul(qpos[:, None, :2], c, self._scan_xy).addcmul_(s, self._scan_xy_perp)   # [N, G, 2]
         height_scan = self.terrain_height(xy) - qpos[:, 2:3]                          # [N, G]
         feet = self.sim.site_pos()[r][:, self.index.foot_sites]                       # [N, 4, 3]
         feet_b = rotate_inverse(quat[:, None].expand(-1, 4, -1), feet - qpos[:, None, :3])   # body frame

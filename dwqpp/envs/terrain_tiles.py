@@ -208,7 +208,10 @@ def _linear_stairs(p: TileParams, n: int, res: float) -> TileGeom:
             f"num_steps ({p.num_steps}) x step_run ({p.step_run} m) must fit in the half tile after start_offset "
             f"({p.start_offset} m): at most {(n - first) // r} steps for a {n * res:g} m tile"
         )
-    boxes = [(first + (k - 1) * r, n, 0, n, k * p.step_rise) for k in range(1, p.num_steps + 1)]  # nested solid
+    # one column per step reaching one cell under the next step (no crack between neighbours), the last to the tile
+    # edge; nested boxes to the tile edge put dozens within a robot's reach and overflowed its box slots (box_slots.py)
+    ends = [first + k * r + 1 for k in range(1, p.num_steps)] + [n]
+    boxes = [(first + (k - 1) * r, ends[k - 1], 0, n, k * p.step_rise) for k in range(1, p.num_steps + 1)]
     return _geom(np.zeros((n + 1, n + 1)), boxes)
 
 

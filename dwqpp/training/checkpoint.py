@@ -9,6 +9,8 @@ from typing import TYPE_CHECKING
 
 import torch
 
+from dwqpp.envs.box_slots import BoxSlotCfg
+
 if TYPE_CHECKING:
     from dwqpp.training.config import TrainCfg
     from dwqpp.training.trainer import Trainer
@@ -86,6 +88,9 @@ def load_policy_state(path: str | Path) -> tuple[dict, TrainCfg]:
     return state["model"], _upgrade_config(state["config_obj"])
 
 
+OLD_BOX_WINDOW = (1.5, 0.75)   # BoxSlotCfg (window, refresh) default before session 4
+
+
 def _upgrade_config(cfg: TrainCfg) -> TrainCfg:
     """Fields added after a checkpoint was written take the value that reproduces that checkpoint's networks.
 
@@ -93,4 +98,10 @@ def _upgrade_config(cfg: TrainCfg) -> TrainCfg:
     """
     if "velocity_input" not in vars(cfg.context):    # before session 3 the velocity head read the sampled z^p
         object.__setattr__(cfg.context, "velocity_input", "z")
+    slots = cfg.env.box_slots
+    if slots is not None and (slots.window, slots.refresh) == OLD_BOX_WINDOW:
+        # the simulator's box selection, not the policy: the old default window overflowed the slots on stairs
+        # (box_slots.py), so evaluating or playing such a checkpoint uses the corrected default
+        object.__setattr__(cfg.env, "box_slots", dataclasses.replace(slots, window=BoxSlotCfg().window,
+                                                                     refresh=BoxSlotCfg().refresh))
     return cfg

@@ -80,10 +80,11 @@ def test_height_scan_reproduces_staircase_within_1cm() -> None:
     cfg = QuadrupedCfg(num_envs=4, camera=False, curriculum=False, nthread=1, box_slots=None)   # every box in the model
     env = QuadrupedEnv(cfg, terrain=terrain, seed=0)
     td = env.reset()
-    # put the robots on the flight at several places: the scan then straddles stair edges
+    # put the robots on the flight at several places: the scan then straddles stair edges. 1 mm off the 0.1 m
+    # lattice of the edges: a point exactly on a riser has two heights, and MuJoCo's ray picks either by rounding
     qpos = env.sim.qpos().clone()
     cx, cy, _ = (float(v) for v in terrain.tile_origins[0, 0])
-    qpos[:, 0] = torch.tensor([cx + 1.0, cx + 1.43, cx + 2.07, cx + 2.6])
+    qpos[:, 0] = torch.tensor([cx + 1.001, cx + 1.43, cx + 2.07, cx + 2.599])
     qpos[:, 1] = cy
     qpos[:, 2] = env.terrain_height(qpos[:, :2]) + 0.35
     env.teleport(torch.arange(4), qpos)
