@@ -55,14 +55,16 @@ def markdown(results: dict, command: str) -> str:
             lines.append(f"| {n} | " + " | ".join(cells) + " |")
         lines.append("")
         if any("est_err_xyz" in results["checkpoints"][n][s] for n in names for s in scenarios):
-            lines += ["| checkpoint | scenario | tracking err [m/s] | v_x err | v_y err | v_z err | recon err [m] |",
-                      "|---|---|---|---|---|---|---|"]
+            lines += ["| checkpoint | scenario | tracking err [m/s] | estimator err v_x | v_y | v_z | recon err [m] "
+                      "| box-slot overflow [%] |",
+                      "|---|---|---|---|---|---|---|---|"]
             for n in names:
                 for s in scenarios:
                     r = results["checkpoints"][n][s]
                     e = r["est_err_xyz"]
+                    over = 100 * r.get("box_overflow_rate", float("nan"))      # absent in results of older versions
                     lines.append(f"| {n} | {s} | {r['track_err_mean']:.3f} | {e[0]:.3f} | {e[1]:.3f} | {e[2]:.3f} | "
-                                 f"{r['recon_err_mean']:.3f} |")
+                                 f"{r['recon_err_mean']:.3f} | {over:.1f} |")
             lines.append("")
     return "\n".join(lines)
 

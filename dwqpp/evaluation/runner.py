@@ -85,7 +85,7 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
     x0 = base.sim.qpos()[:, 0].clone()
     steps = round(sc.seconds / base.dt)
     rec: dict[str, list[torch.Tensor]] = {k: [] for k in ("x", "term", "cmd", "v", "v_hat", "calf", "dist",
-                                                           "h", "h_hat", "z_p", "z_e", "z_pe", "foot_h",
+                                                           "h", "h_hat", "z_p", "z_e", "z_pe", "foot_h", "overflow",
                                                            "foot_contact")}
     for _ in range(steps):
         yaw = yaw_of(base.sim.qpos()[:, 3:7])
@@ -108,6 +108,7 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
         rec["v_hat"].append(td["v_hat"].clone() if "v_hat" in td.keys() else torch.full((num_robots, 3), math.nan))
         rec["calf"].append(nxt["info", "calf_collisions"].clone())
         rec["dist"].append(nxt["info", "distance"].clone())
+        rec["overflow"].append(nxt["info", "box_overflow"].clone())
         rec["h"].append(td[layout.HEIGHT_SCAN].clone())
         rec["h_hat"].append(td["h_hat"].clone() if "h_hat" in td.keys() else torch.full_like(td[layout.HEIGHT_SCAN],
                                                                                              math.nan))
@@ -144,5 +145,6 @@ def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
         "track_err_mean": float(out["track_err"].mean()),
         "est_err_xyz": [float(v) for v in out["est_err"].nanmean(0)],
         "recon_err_mean": float(out["recon_err"].nanmean()),
+        "box_overflow_rate": float((r["overflow"][-1] > 0).float().mean()),   # robots short of box slots (want 0)
     }
     return {"per_robot": out, "summary": summary}

@@ -33,7 +33,7 @@ METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_r
            "track_err_xy", "terrain_level", "falls", "nonfinite_resets", "lr", "beta_p", "beta_e", "p_boot",
            "loss_objective", "loss_critic", "loss_entropy", "loss_estimation", "loss_vae_p", "loss_vae_e",
            "loss_contrastive", "loss_versatility", "recon_p", "recon_e", "kl_approx", "kl_gauss", "skipped_updates",
-           "estimation_rmse", "kl_p", "kl_p_active", "kl_e", "kl_e_active")
+           "estimation_rmse", "kl_p", "kl_p_active", "kl_e", "kl_e_active", "box_overflow")
 
 
 class Trainer:
@@ -194,6 +194,8 @@ class Trainer:
             "terrain_level": float(nxt["info", "terrain_level"].mean()),
             "falls": float(falls),
             "nonfinite_resets": float(nxt["info", "nonfinite_resets"][:, -1].sum()),
+            # share of robots that ever had more terrain boxes in reach than box slots (should stay 0)
+            "box_overflow": float((nxt["info", "box_overflow"][:, -1] > 0).float().mean()),
             "_returns": returns,
         }
 

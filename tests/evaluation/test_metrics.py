@@ -78,6 +78,8 @@ def test_summary_has_every_figure() -> None:
     T, N = 5, 3
     rec = {"x": torch.zeros(T, N), "term": torch.zeros(T, N, dtype=torch.bool), "cmd": torch.zeros(T, N, 2),
            "v": torch.zeros(T, N, 3), "v_hat": torch.ones(T, N, 3), "calf": torch.zeros(T, N),
-           "dist": torch.zeros(T, N), "h": torch.zeros(T, N, 187), "h_hat": torch.full((T, N, 187), 0.5)}
+           "dist": torch.zeros(T, N), "h": torch.zeros(T, N, 187), "h_hat": torch.full((T, N, 187), 0.5),
+           "overflow": torch.tensor([0.0, 2.0, 0.0]).expand(T, N)}
     s = summarize(S.flat(), rec, 0.02)["summary"]
     assert s["success_rate"] == 1.0 and s["est_err_xyz"] == [1.0, 1.0, 1.0] and abs(s["recon_err_mean"] - 0.5) < 1e-6
+    assert abs(s["box_overflow_rate"] - 1 / 3) < 1e-6
