@@ -16,6 +16,23 @@ def test_old_config_keeps_the_sampled_velocity_input() -> None:
     assert _upgrade_config(fresh).context.velocity_input == "mu"
 
 
+def test_old_box_window_is_replaced_and_a_chosen_one_kept() -> None:
+    """The pre-session-4 default window (1.5 m / 0.75 m) overflowed the box slots: loading takes the new default."""
+    import dataclasses
+
+    from dwqpp.envs.box_slots import BoxSlotCfg
+
+    def with_slots(slots: BoxSlotCfg) -> TrainCfg:
+        cfg = TrainCfg()
+        return dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, box_slots=slots))
+
+    old = _upgrade_config(with_slots(BoxSlotCfg(window=1.5, refresh=0.75)))
+    assert (old.env.box_slots.window, old.env.box_slots.refresh) == (BoxSlotCfg().window, BoxSlotCfg().refresh)
+    chosen = _upgrade_config(with_slots(BoxSlotCfg(window=2.0, refresh=0.5, slots=64)))
+    assert (chosen.env.box_slots.window, chosen.env.box_slots.slots) == (2.0, 64)
+    assert _upgrade_config(with_slots(None)).env.box_slots is None
+
+
 def test_resumed_metrics_csv_gets_the_new_columns(tmp_path) -> None:
     """A metrics.csv written by an older version is rewritten with the current columns (old rows: nan) on resume."""
     import csv
