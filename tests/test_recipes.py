@@ -98,6 +98,7 @@ def test_killed_run_resumes_from_its_last_checkpoint(tmp_path: Path) -> None:
     assert final["iteration"] == 6
     its = [int(r["iteration"]) for r in metrics(out)]
     assert its[-(6 - k):] == list(range(k + 1, 7))                   # the resumed run continued at k + 1
+    assert its == list(range(1, 7))                                  # rows logged after the checkpoint: gone
     assert final["reward_curriculum"]["iteration"].item() == 6       # the Eq. 15 schedule kept counting
     assert final["frames"] == 6 * 32 * 16
 

@@ -201,15 +201,19 @@ class Trainer:
 
     # ------------------------------------------------------------------------------------------------ logging
     def _upgrade_metrics_csv(self) -> None:
-        """A resumed run whose metrics.csv has other columns (older version) is rewritten with the new ones first."""
+        """Make a resumed run's metrics.csv continue the checkpoint: rows past its iteration (a killed run wrote them
+        after its last checkpoint; the resumed run writes them again) are dropped, and a file with other columns
+        (older version) is rewritten with the new ones (old rows: nan). A fresh run in the folder starts it over."""
         path = self.out / "metrics.csv"
         if not path.exists():
             return
         with path.open(newline="") as f:
             reader = csv.DictReader(f)
             old, rows = tuple(reader.fieldnames or ()), list(reader)
-        if old == self._fields:
+        kept = [r for r in rows if not r.get("iteration", "").isdigit() or int(r["iteration"]) <= self.iteration]
+        if old == self._fields and len(kept) == len(rows):
             return
+        rows = kept
         self._fields = self._fields + tuple(k for k in old if k not in self._fields)
         tmp = path.with_suffix(".csv.tmp")
         with tmp.open("w", newline="") as f:

@@ -42,8 +42,25 @@ def test_resumed_metrics_csv_gets_the_new_columns(tmp_path) -> None:
 
     path = tmp_path / "metrics.csv"
     path.write_text("iteration,frames,gone\n1,10,x\n2,20,y\n")
-    fake = SimpleNamespace(out=tmp_path, _fields=("iteration", "frames", "rew_new"))
+    fake = SimpleNamespace(out=tmp_path, _fields=("iteration", "frames", "rew_new"), iteration=2)
     Trainer._upgrade_metrics_csv(fake)
     rows = list(csv.DictReader(path.open()))
     assert fake._fields == ("iteration", "frames", "rew_new", "gone")
     assert [r["iteration"] for r in rows] == ["1", "2"] and rows[1]["rew_new"] == "nan" and rows[1]["gone"] == "y"
+
+
+def test_resume_drops_the_rows_written_after_the_checkpoint(tmp_path) -> None:
+    """A run killed after its checkpoint at iteration 2 logged 3 and 4; resuming from 2 must not repeat them."""
+    import csv
+    from types import SimpleNamespace
+
+    from dwqpp.training.trainer import Trainer
+
+    path = tmp_path / "metrics.csv"
+    path.write_text("iteration,frames\n1,10\n2,20\n3,30\n4,40\n")
+    fake = SimpleNamespace(out=tmp_path, _fields=("iteration", "frames"), iteration=2)
+    Trainer._upgrade_metrics_csv(fake)
+    assert [r["iteration"] for r in csv.DictReader(path.open())] == ["1", "2"]
+    fake.iteration = 4
+    Trainer._upgrade_metrics_csv(fake)                       # nothing past the checkpoint: the file is left alone
+    assert [r["iteration"] for r in csv.DictReader(path.open())] == ["1", "2"]
