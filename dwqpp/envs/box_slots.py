@@ -47,13 +47,13 @@ class BoxGrid:
     some point in the cell, so a point's window is covered by its cell's list alone (no duplicates to merge)."""
 
     boxes: Tensor                      # [M + 1, 6] the boxes and a sentinel row (index M) far from everything
-    ids: Tensor                        # [Gx, Gy, L] int64 box ids per cell, padded with M
+    ids: Tensor                        # [Gx, Gy, L] int32 box ids per cell, padded with M
     origin: tuple[float, float]        # world xy of the corner of cell (0, 0) [m]
     pitch: float                       # cell side [m]
     window: float                      # the window half-size the lists were built for [m]
 
 
-def build_box_grid(boxes: Tensor, window: float, pitch: float = 0.5) -> BoxGrid:
+def build_box_grid(boxes: Tensor, window: float, pitch: float = 1.0) -> BoxGrid:
     """Bucket boxes [M, 6] for :func:`select_boxes` with windows of half-size ``window`` (numpy, once per terrain).
 
     Box j belongs to every cell that meets its rectangle grown by ``window`` (Chebyshev), one cell of margin on each
@@ -66,7 +66,7 @@ def build_box_grid(boxes: Tensor, window: float, pitch: float = 0.5) -> BoxGrid:
     sentinel = torch.tensor([[1e9, 1e9, PARK_DEPTH, 0.0, 0.0, 0.0]], dtype=boxes.dtype)
     all_boxes = torch.cat((boxes.detach().cpu(), sentinel))                     # [M + 1, 6]
     if m == 0:
-        return BoxGrid(all_boxes, torch.zeros(1, 1, 1, dtype=torch.long), (0.0, 0.0), pitch, window)
+        return BoxGrid(all_boxes, torch.zeros(1, 1, 1, dtype=torch.int32), (0.0, 0.0), pitch, window)
     lo = b[:, :2] - b[:, 3:5] - window                                          # [M, 2] grown rectangles
     hi = b[:, :2] + b[:, 3:5] + window
     origin = lo.min(0) - pitch                                                  # one cell of margin
@@ -82,7 +82,7 @@ def build_box_grid(boxes: Tensor, window: float, pitch: float = 0.5) -> BoxGrid:
     cell, box = cell[order], box[order]
     counts = np.bincount(cell, minlength=int(shape.prod()))                     # [Gx * Gy]
     rank = np.arange(cell.size) - np.repeat(np.cumsum(counts) - counts, counts)
-    ids = np.full((int(shape.prod()), max(int(counts.max()), 1)), m, dtype=np.int64)
+    ids = np.full((int(shape.prod()), max(int(counts.max()), 1)), m, dtype=np.int32)   # 3 MB on the training grid
     ids[cell, rank] = box
     return BoxGrid(all_boxes, torch.from_numpy(ids.reshape(int(shape[0]), int(shape[1]), -1)),
                    (float(origin[0]), float(origin[1])), pitch, window)
