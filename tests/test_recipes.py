@@ -101,6 +101,8 @@ def test_killed_run_resumes_from_its_last_checkpoint(tmp_path: Path) -> None:
     assert its == list(range(1, 7))                                  # rows logged after the checkpoint: gone
     assert final["reward_curriculum"]["iteration"].item() == 6       # the Eq. 15 schedule kept counting
     assert final["frames"] == 6 * 32 * 16
+    prev = torch.load(out / "checkpoint.prev.pt", weights_only=False)   # kept for a rollback
+    assert prev["iteration"] == 4
 
 
 @pytest.fixture(scope="module")

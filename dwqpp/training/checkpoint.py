@@ -51,7 +51,14 @@ def save_checkpoint(path: Path, trainer: Trainer) -> None:
     }
     tmp = path.with_suffix(path.suffix + ".tmp")
     torch.save(state, tmp)
+    if path.exists():   # the one before survives as checkpoint.prev.pt: a run that diverged in its last iterations
+        os.replace(path, previous_checkpoint(path))   # (finite, so not refused above) can still be rolled back
     os.replace(tmp, path)
+
+
+def previous_checkpoint(path: Path) -> Path:
+    """Where :func:`save_checkpoint` keeps the checkpoint it replaced: ``checkpoint.pt`` -> ``checkpoint.prev.pt``."""
+    return path.with_suffix(".prev" + path.suffix)
 
 
 def load_checkpoint(path: Path, trainer: Trainer) -> None:

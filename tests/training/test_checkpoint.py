@@ -64,3 +64,4 @@ def test_resume_drops_the_rows_written_after_the_checkpoint(tmp_path) -> None:
     fake.iteration = 4
     Trainer._upgrade_metrics_csv(fake)                       # nothing past the checkpoint: the file is left alone
     assert [r["iteration"] for r in csv.DictReader(path.open())] == ["1", "2"]
+
