@@ -116,10 +116,9 @@ def select_boxes(boxes: Tensor, xy: Tensor, window: float, slots: int, grid: Box
         gx, gy = grid.ids.shape[:2]
         a = ((xy[:, 0] - grid.origin[0]) / grid.pitch).floor().long().clamp_(0, gx - 1)   # [n]
         b = ((xy[:, 1] - grid.origin[1]) / grid.pitch).floor().long().clamp_(0, gy - 1)
-        cand = grid.ids[a, b]                                                               # [n, L]
-        cb = grid.boxes[cand]                                                               # [n, L, 6]
+        cb = grid.boxes[grid.ids[a, b]]                                                     # [n, L, 6]
     else:
-        cand, cb = None, boxes[None].expand(n, -1, -1)                                     # [n, M, 6]
+        cb = boxes[None].expand(n, -1, -1)                                                 # [n, M, 6]
     gap = ((xy[:, None] - cb[..., :2]).abs() - cb[..., 3:5]).clamp(min=0)                 # [n, L, 2] to the rect
     dist = gap.amax(-1)                                                                     # Chebyshev [n, L]
     inside = dist <= window
@@ -127,7 +126,7 @@ def select_boxes(boxes: Tensor, xy: Tensor, window: float, slots: int, grid: Box
     k = min(slots, cb.shape[1])
     d, idx = torch.topk(key, k, dim=-1, largest=False)                                     # [n, k]
     used = torch.isfinite(d)
-    sel = boxes[idx] if cand is None else grid.boxes[cand.gather(1, idx)]                  # [n, k, 6]
+    sel = cb.gather(1, idx[..., None].expand(-1, -1, 6))                                   # [n, k, 6]
     centres = torch.zeros(n, slots, 3)
     halfs = torch.full((n, slots, 3), 0.01)
     centres[..., :2] = xy[:, None]
