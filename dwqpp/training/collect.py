@@ -76,7 +76,8 @@ class WorkerPolicy:
     seed: int
 
     def __call__(self) -> TensorDictModuleBase:
-        torch.set_num_threads(self.cfg.torch_threads)          # the worker process's counterpart of Trainer.__init__
+        # the worker process's counterpart of Trainer.__init__; 0 (torch's default) would oversubscribe W workers
+        torch.set_num_threads(self.cfg.torch_threads or 1)
         return make_agent(self.cfg, seed=self.seed).rollout_policy
 
 

@@ -35,6 +35,8 @@ class PPOCfg:
                                      # the PointNet's activations then stay in cache (about 1.4x faster on CPU)
     lr: float = 1e-3
     desired_kl: float = 0.01         # adaptive learning rate on the approximate KL; 0 keeps lr fixed
+    max_kl: float = 0.0              # trust-region guard: a minibatch measuring KL(rollout policy || policy now) above
+                                     # this undoes the last optimizer step and ends the iteration's update; 0 = off
     gamma: float = 0.99
     lmbda: float = 0.95              # GAE lambda
     max_grad_norm: float = 1.0
@@ -47,6 +49,8 @@ class PPOCfg:
             raise ValueError(f"lr must be in (0, 1], got {self.lr}")
         if not (0.0 <= self.desired_kl <= 1.0):
             raise ValueError(f"desired_kl must be in [0, 1], got {self.desired_kl}")
+        if not (0.0 <= self.max_kl <= 100.0):
+            raise ValueError(f"max_kl must be in [0, 100] (0 = off), got {self.max_kl}")
         if not (0.0 < self.gamma <= 1.0) or not (0.0 <= self.lmbda <= 1.0):
             raise ValueError(f"gamma must be in (0, 1] and lmbda in [0, 1], got {self.gamma}, {self.lmbda}")
         if self.max_grad_norm <= 0:
@@ -82,7 +86,9 @@ class TrainCfg:
     actor_critic: ActorCriticCfg = ActorCriticCfg(init_std=1.0, actor_hidden=(256, 128, 64),
                                                   critic_hidden=(256, 128, 64))   # 2x cheaper update on CPU
     loss: DreamWaQppLossCfg = DreamWaQppLossCfg()
-    ppo: PPOCfg = PPOCfg(desired_kl=0.0)   # fixed lr: the KL-adaptive schedule fell to 1e-5 and stalled (README)
+    # fixed lr: the KL-adaptive schedule fell to 1e-5 and stalled (README); the trust-region guard instead: per
+    # iteration the largest minibatch KL is 0.05-0.13, a run without the guard diverged after 0.24, 0.62, 817
+    ppo: PPOCfg = PPOCfg(desired_kl=0.0, max_kl=0.3)
     reward_curriculum: RewardCurriculumCfg = RewardCurriculumCfg()
     blind: bool = False              # DreamWaQ baseline: no exteroception at all
     latent_noise: float = 0.0        # eps scale of the rollout latents: 1 = z ~ N(mu, sigma) (paper), 0 = z = mu:
@@ -93,7 +99,8 @@ class TrainCfg:
     out_dir: str = "runs/dreamwaqpp"
     checkpoint_every: int = 25       # iterations between checkpoints (the last one is always written)
     resume: bool = False             # continue from out_dir/checkpoint.pt
-    torch_threads: int = 1           # torch intra-op threads; physics uses its own native threads
+    torch_threads: int = 0           # torch intra-op threads (0 = torch's default, one per core): the PPO update and
+                                     # the env's tensor glue; physics uses MuJoCo's own threads between them
     max_minutes: float = 0.0         # stop (after a checkpoint) when the wall time exceeds this; 0 = no limit
     collector: str = "local"         # "local": one process; "ray": TorchRL's RayCollector (training/collect.py)
     ray_workers: int = 2             # W Ray workers, each with num_envs / W robots (collector="ray")
@@ -104,8 +111,8 @@ class TrainCfg:
             raise ValueError(f"iterations must be >= 1, got {self.iterations}")
         if self.checkpoint_every < 1:
             raise ValueError(f"checkpoint_every must be >= 1, got {self.checkpoint_every}")
-        if not (1 <= self.torch_threads <= 256):
-            raise ValueError(f"torch_threads must be in [1, 256], got {self.torch_threads}")
+        if not (0 <= self.torch_threads <= 256):
+            raise ValueError(f"torch_threads must be in [0, 256] (0 = torch's default), got {self.torch_threads}")
         if not (0.0 <= self.latent_noise <= 1.0):
             raise ValueError(f"latent_noise must be in [0, 1], got {self.latent_noise}")
         if self.max_minutes < 0:

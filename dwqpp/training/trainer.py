@@ -33,14 +33,15 @@ METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_r
            "track_err_xy", "terrain_level", "falls", "nonfinite_resets", "lr", "beta_p", "beta_e", "p_boot",
            "loss_objective", "loss_critic", "loss_entropy", "loss_estimation", "loss_vae_p", "loss_vae_e",
            "loss_contrastive", "loss_versatility", "recon_p", "recon_e", "kl_approx", "kl_gauss", "skipped_updates",
-           "estimation_rmse", "kl_p", "kl_p_active", "kl_e", "kl_e_active", "box_overflow")
+           "estimation_rmse", "kl_p", "kl_p_active", "kl_e", "kl_e_active", "box_overflow", "kl_max", "kl_stop")
 
 
 class Trainer:
     """Owns the env, the agent, the optimizer and the schedules of one run."""
 
     def __init__(self, cfg: TrainCfg) -> None:
-        torch.set_num_threads(cfg.torch_threads)
+        if cfg.torch_threads > 0:
+            torch.set_num_threads(cfg.torch_threads)
         self.cfg = cfg
         self.out = Path(cfg.out_dir)
         self.out.mkdir(parents=True, exist_ok=True)
@@ -50,6 +51,7 @@ class Trainer:
         self.gae = GAE(gamma=cfg.ppo.gamma, lmbda=cfg.ppo.lmbda, value_network=self.agent.critic, average_gae=False)
         self.params = [p for p in self.loss.parameters() if p.requires_grad]
         self.optim = torch.optim.Adam(self.params, lr=cfg.ppo.lr)
+        self._undo = _StepUndo(self.params, self.optim)                     # trust-region guard (ppo.max_kl)
         self.lr = cfg.ppo.lr
         self.curriculum = RewardCurriculum(cfg.reward_curriculum)
         self.iteration = 0
@@ -121,7 +123,9 @@ class Trainer:
         n = flat.numel()
         mb = n // ppo.minibatches
         sums: dict[str, float] = {}
-        count, skipped = 0, 0
+        count, skipped, kl_max, kl_stop = 0, 0, 0.0, 0
+        undo = self._undo if ppo.max_kl > 0 else None
+        stepped = False
         for _ in range(ppo.epochs):
             perm = torch.randperm(n, generator=self.shuffle)
             for k in range(ppo.minibatches):
@@ -140,20 +144,41 @@ class Trainer:
                 if not finite:
                     skipped += 1
                     continue
+                kl = _policy_kl(parts)                                        # rollout policy vs the policy now
+                kl_max = max(kl_max, kl)
+                if undo is not None and kl > ppo.max_kl:                      # the last step left the trust region:
+                    if stepped:                                               # take it back, stop this iteration
+                        undo.restore()
+                    kl_stop = 1
+                    self._adapt_lr(kl)
+                    break
+                if undo is not None:
+                    undo.save()
                 torch.nn.utils.clip_grad_norm_(self.params, ppo.max_grad_norm)
                 self.optim.step()
-                kl = sum(w * float(o.get("kl_gauss", o.get("kl_approx", torch.tensor(0.0)))) for w, o in parts)
+                stepped = True
                 self._adapt_lr(kl)
                 for key in METRICS:
                     if key in parts[0][1].keys():
                         sums[key] = sums.get(key, 0.0) + sum(w * float(o[key].detach()) for w, o in parts)
                 count += 1
+            if kl_stop:
+                break
+        if undo is not None and stepped and not kl_stop:                      # the final step is checked too
+            with torch.no_grad():
+                kl = _policy_kl([(1.0, self.loss(flat[perm[:ppo.chunk]]))])
+            kl_max = max(kl_max, kl)
+            if kl > ppo.max_kl:
+                undo.restore()
+                kl_stop = 1
+        self.optim.zero_grad(set_to_none=True)
         means = {k: v / max(count, 1) for k, v in sums.items()}
         terms = {f"rew_{k}": v for k, v in self.base_env.pop_reward_terms().items()}   # local collector's env only
         sched = self.loss.end_of_iteration(recon_p=means.get("recon_p"), recon_e=means.get("recon_e"),
                                            returns=stats.pop("_returns"))
         self.base_env.set_reward_weights(self.curriculum.step())
-        return stats | means | sched | terms | {"lr": self.lr, "skipped_updates": skipped}
+        return stats | means | sched | terms | {"lr": self.lr, "skipped_updates": skipped, "kl_max": kl_max,
+                                                "kl_stop": kl_stop}
 
     def _adapt_lr(self, kl: float) -> None:
         """rsl_rl's KL-adaptive step size: lr / 1.5 above 2 x desired KL, x 1.5 below half of it."""
@@ -234,3 +259,45 @@ class Trainer:
             for k, v in row.items():
                 if isinstance(v, float | int) and math.isfinite(float(v)):
                     logger.log_scalar(k, float(v), step=self.iteration)
+
+
+def _policy_kl(parts: list[tuple[float, TensorDictBase]]) -> float:
+    """Weighted mean over the chunks of a minibatch of the policy KL (exact Gaussian, else ClipPPOLoss' estimate)."""
+    return sum(w * float(o.get("kl_gauss", o.get("kl_approx", torch.tensor(0.0)))) for w, o in parts)
+
+
+class _StepUndo:
+    """The parameters and the optimizer's state as they were before the last step, to take that step back.
+
+    ``save`` copies into buffers kept between calls (a few MB; ~1 ms), ``restore`` copies them back. The trust-region
+    guard of :meth:`Trainer._update` (``ppo.max_kl``) uses it: a fixed-lr PPO run diverged in two iterations
+    (approximate KL 0.6 -> 817 -> 5.6e7, actor outputs ~1e3) and the undone step keeps that from reaching a rollout.
+    """
+
+    def __init__(self, params: list[torch.nn.Parameter], optim: torch.optim.Optimizer) -> None:
+        self.params, self.optim = params, optim
+        self._buf: list[torch.Tensor] | None = None
+        self._had_state = False
+
+    def _tensors(self) -> list[torch.Tensor]:
+        out = [p.detach() for p in self.params]
+        for p in self.params:
+            out += [v for _, v in sorted(self.optim.state.get(p, {}).items()) if torch.is_tensor(v)]
+        return out
+
+    def save(self) -> None:
+        tensors = self._tensors()
+        self._had_state = len(tensors) > len(self.params)
+        if self._buf is None or len(self._buf) != len(tensors):
+            self._buf = [t.clone() for t in tensors]
+        else:
+            torch._foreach_copy_(self._buf, tensors)
+
+    def restore(self) -> None:
+        if self._buf is None:
+            raise RuntimeError("_StepUndo.restore() before save()")
+        if not self._had_state:                     # the undone step was the optimizer's first: it had no state
+            torch._foreach_copy_([p.detach() for p in self.params], self._buf[:len(self.params)])
+            self.optim.state.clear()
+            return
+        torch._foreach_copy_(self._tensors(), self._buf)
