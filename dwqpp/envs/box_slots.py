@@ -63,10 +63,11 @@ def build_box_grid(boxes: Tensor, window: float, pitch: float = 1.0) -> BoxGrid:
         raise ValueError(f"window and pitch must be > 0 m, got {window}, {pitch}")
     b = boxes.detach().cpu().double().numpy()                                   # [M, 6]
     m = b.shape[0]
-    sentinel = torch.tensor([[1e9, 1e9, PARK_DEPTH, 0.0, 0.0, 0.0]], dtype=boxes.dtype)
-    all_boxes = torch.cat((boxes.detach().cpu(), sentinel))                     # [M + 1, 6]
+    sentinel = torch.tensor([[1e9, 1e9, PARK_DEPTH, 0.0, 0.0, 0.0]], dtype=boxes.dtype, device=boxes.device)
+    all_boxes = torch.cat((boxes.detach(), sentinel))                           # [M + 1, 6], on boxes' device
     if m == 0:
-        return BoxGrid(all_boxes, torch.zeros(1, 1, 1, dtype=torch.int32), (0.0, 0.0), pitch, window)
+        return BoxGrid(all_boxes, torch.zeros(1, 1, 1, dtype=torch.int32, device=boxes.device), (0.0, 0.0), pitch,
+                       window)
     lo = b[:, :2] - b[:, 3:5] - window                                          # [M, 2] grown rectangles
     hi = b[:, :2] + b[:, 3:5] + window
     origin = lo.min(0) - pitch                                                  # one cell of margin
@@ -84,7 +85,7 @@ def build_box_grid(boxes: Tensor, window: float, pitch: float = 1.0) -> BoxGrid:
     rank = np.arange(cell.size) - np.repeat(np.cumsum(counts) - counts, counts)
     ids = np.full((int(shape.prod()), max(int(counts.max()), 1)), m, dtype=np.int32)   # 3 MB on the training grid
     ids[cell, rank] = box
-    return BoxGrid(all_boxes, torch.from_numpy(ids.reshape(int(shape[0]), int(shape[1]), -1)),
+    return BoxGrid(all_boxes, torch.from_numpy(ids.reshape(int(shape[0]), int(shape[1]), -1)).to(boxes.device),
                    (float(origin[0]), float(origin[1])), pitch, window)
 
 
@@ -106,10 +107,11 @@ def select_boxes(boxes: Tensor, xy: Tensor, window: float, slots: int, grid: Box
     """
     n = xy.shape[0]
     if boxes.shape[0] == 0:
-        park = torch.zeros(n, slots, 3)
+        park = torch.zeros(n, slots, 3, device=xy.device)
         park[..., :2] = xy[:, None]
         park[..., 2] = PARK_DEPTH
-        return park, torch.full((n, slots, 3), 0.01), torch.zeros(n, dtype=torch.long)
+        return park, torch.full((n, slots, 3), 0.01, device=xy.device), torch.zeros(n, dtype=torch.long,
+                                                                                      device=xy.device)
     if grid is not None:
         if grid.window < window:
             raise ValueError(f"grid was built for window {grid.window} m, smaller than window {window} m")
@@ -127,8 +129,8 @@ def select_boxes(boxes: Tensor, xy: Tensor, window: float, slots: int, grid: Box
     d, idx = torch.topk(key, k, dim=-1, largest=False)                                     # [n, k]
     used = torch.isfinite(d)
     sel = cb.gather(1, idx[..., None].expand(-1, -1, 6))                                   # [n, k, 6]
-    centres = torch.zeros(n, slots, 3)
-    halfs = torch.full((n, slots, 3), 0.01)
+    centres = torch.zeros(n, slots, 3, device=xy.device)
+    halfs = torch.full((n, slots, 3), 0.01, device=xy.device)
     centres[..., :2] = xy[:, None]
     centres[..., 2] = PARK_DEPTH
     centres[:, :k] = torch.where(used[..., None], sel[..., :3], centres[:, :k])

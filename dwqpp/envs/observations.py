@@ -19,14 +19,14 @@ def base_state(qpos: Tensor, qvel: Tensor) -> tuple[Tensor, Tensor, Tensor, Tens
     """
     quat = qpos[..., 3:7]
     v = rotate_inverse(quat, qvel[..., 0:3])
-    g = rotate_inverse(quat, torch.tensor(GRAVITY_WORLD).expand_as(v))
+    g = rotate_inverse(quat, torch.tensor(GRAVITY_WORLD, dtype=v.dtype, device=v.device).expand_as(v))
     return v, qvel[..., 3:6], g, quat
 
 
 def proprio_obs(omega: Tensor, gravity: Tensor, command: Tensor, q_rel: Tensor, qd: Tensor,
                 last_action: Tensor) -> Tensor:
     """o^p = [omega, g, c, q - q_default, qd, a_{t-1}], scaled as in ``layout``. [..., 45]."""
-    scale_c = torch.tensor(layout.COMMAND_SCALE)
+    scale_c = torch.tensor(layout.COMMAND_SCALE, dtype=command.dtype, device=command.device)
     return torch.cat(
         (
             omega * layout.ANG_VEL_SCALE,
@@ -54,14 +54,15 @@ def privileged_obs(v: Tensor, omega: Tensor, gravity: Tensor, command: Tensor, q
 
     physics = (payload, Kp factor, Kd factor, motor strength, CoM shift xyz, friction), centred near 0.
     """
-    centre = torch.tensor([0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.7])
-    scale = torch.tensor([1.0, 10.0, 10.0, 10.0, 20.0, 20.0, 20.0, 2.0])
+    kw = {"dtype": physics.dtype, "device": physics.device}
+    centre = torch.tensor([0.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.7], **kw)
+    scale = torch.tensor([1.0, 10.0, 10.0, 10.0, 20.0, 20.0, 20.0, 2.0], **kw)
     return torch.cat(
         (
             v * layout.LIN_VEL_SCALE,
             omega * layout.ANG_VEL_SCALE,
             gravity,
-            command * torch.tensor(layout.COMMAND_SCALE),
+            command * torch.tensor(layout.COMMAND_SCALE, dtype=command.dtype, device=command.device),
             q_rel,
             qd * layout.JOINT_VEL_SCALE,
             last_action,

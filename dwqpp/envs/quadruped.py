@@ -58,7 +58,8 @@ class QuadrupedCfg:
     nthread: int = 0                      # native physics threads (0 = all cores)
     box_slots: BoxSlotCfg | None = BoxSlotCfg()   # per-robot terrain boxes (None: every box in every simulation)
     backend: str = "mujoco"               # simulator, one of BACKENDS ("warp" needs pip install -e ".[gpu]")
-    warp_device: str = "cpu"              # Warp device of backend="warp"; the env's own tensors are CPU tensors
+    warp_device: str = "cpu"              # Warp device of backend="warp" ("cpu", "cuda", "cuda:K"), where the env
+                                          # keeps its tensors too (backend="mujoco": always the CPU)
 
     def __post_init__(self) -> None:
         if not (1 <= self.num_envs <= 65536):
@@ -76,9 +77,16 @@ class QuadrupedCfg:
             raise ValueError(f"nthread must be >= 0, got {self.nthread}")
         if self.backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {self.backend!r}")
-        if self.warp_device != "cpu":
-            raise ValueError(f"warp_device must be 'cpu', got {self.warp_device!r}: QuadrupedEnv keeps its buffers on "
-                             "the CPU, so a CUDA device would mix devices; WarpBackend itself takes device='cuda'")
+        dev = self.warp_device
+        if not (dev == "cpu" or dev == "cuda" or (dev.startswith("cuda:") and dev[5:].isdigit())):
+            raise ValueError(f"warp_device must be 'cpu', 'cuda' or 'cuda:K', got {dev!r}")
+        if self.backend == "mujoco" and dev != "cpu":
+            raise ValueError(f"warp_device={dev!r} needs backend='warp' (backend='mujoco' steps on CPU threads)")
+
+    @property
+    def device(self) -> torch.device:
+        """Where the env's tensors live: the Warp device of ``backend="warp"``, else the CPU."""
+        return torch.device(self.warp_device if self.backend == "warp" else "cpu")
 
     @property
     def max_episode_steps(self) -> int:
@@ -91,6 +99,10 @@ INFO_KEYS = ("calf_collisions", "thigh_collisions", "distance", "terrain_level",
 class QuadrupedEnv(EnvBase):
     """Velocity-tracking quadruped, ``batch_size=[N]``. Auto-reset by TorchRL's ``_reset`` mask, partial resets ok.
 
+    Every tensor lives on ``cfg.device`` (the CPU, or the GPU of ``backend="warp"``), where the backend keeps the
+    physics state. The random draws (commands, randomization, spawn, curriculum) come from one CPU generator and are
+    moved there, so a seed gives the same episodes on every device.
+
     Args:
         cfg: the task.
         terrain: a pre-built terrain (evaluation scenarios); by default generated from ``cfg.terrain``.
@@ -98,9 +110,11 @@ class QuadrupedEnv(EnvBase):
     """
 
     def __init__(self, cfg: QuadrupedCfg, *, terrain: TerrainData | None = None, seed: int = 0) -> None:
-        super().__init__(batch_size=torch.Size([cfg.num_envs]), device="cpu")
+        dev = cfg.device
+        super().__init__(batch_size=torch.Size([cfg.num_envs]), device=dev)
         self.cfg = cfg
-        self._gen = torch.Generator().manual_seed(seed)
+        self._dev = dev
+        self._gen = torch.Generator().manual_seed(seed)           # CPU: the same draws on every device
         self.terrain = (terrain if terrain is not None
                         else generate_terrain(cfg.terrain, rng=np.random.default_rng(seed)))
         slots = cfg.box_slots.slots if cfg.box_slots is not None else None
@@ -118,57 +132,62 @@ class QuadrupedEnv(EnvBase):
         N, A = cfg.num_envs, cfg.robot.num_joints
         self._N, self._A, self._S = N, A, cfg.physics.substeps
         self.dt = cfg.physics.control_dt
-        self._q0 = torch.tensor(cfg.robot.default_pose, dtype=torch.float32)
-        self._jq = _as_index(index.joint_qpos)                                          # a slice if contiguous
-        self._jv = _as_index(index.joint_qvel)
-        self._hf = torch.tensor(self.terrain.hfield, dtype=torch.float32)
-        self._box = torch.tensor(self.terrain.box_raster, dtype=torch.float32)
+        f32 = {"dtype": torch.float32, "device": dev}
+        self._q0 = torch.tensor(cfg.robot.default_pose, **f32)
+        self._jq = _as_index(index.joint_qpos, dev)                                     # a slice if contiguous
+        self._jv = _as_index(index.joint_qvel, dev)
+        self._gravity = torch.tensor(GRAVITY_WORLD, **f32)                              # [3]
+        self._hf = torch.tensor(self.terrain.hfield, **f32)
+        self._box = torch.tensor(self.terrain.box_raster, **f32)
         self._cells = pack_cells(self._hf, self._box)                                     # [R-1, C-1, 5]
-        self._scan_xy = height_scan_offsets(cfg.height_scan)                            # [G, 2]
+        self._scan_xy = height_scan_offsets(cfg.height_scan).to(dev)                     # [G, 2]
         self._scan_xy_perp = torch.stack((-self._scan_xy[:, 1], self._scan_xy[:, 0]), -1)  # [G, 2] rotated +90 deg
-        self._rays = sensor_rays(cfg.sensor)                                             # [P, 3] sensor frame
-        cam_pos = torch.as_tensor(model.site_pos[index.camera_site], dtype=torch.float32)
-        cam_quat = torch.as_tensor(model.site_quat[index.camera_site], dtype=torch.float32)
+        self._rays = sensor_rays(cfg.sensor).to(dev)                                     # [P, 3] sensor frame
+        cam_pos = torch.as_tensor(model.site_pos[index.camera_site], **f32)
+        cam_quat = torch.as_tensor(model.site_quat[index.camera_site], **f32)
         self._sensor_pose = torch.cat((cam_pos, cam_quat))                              # [7] body frame
-        self._tile_origins = torch.tensor(self.terrain.tile_origins, dtype=torch.float32)  # [L, C, 3]
-        self._weights = torch.tensor(cfg.rewards.weights, dtype=torch.float32) * self.dt
+        self._tile_origins = torch.tensor(self.terrain.tile_origins, **f32)              # [L, C, 3]
+        self._weights = torch.tensor(cfg.rewards.weights, **f32) * self.dt
         self._names = cfg.rewards.term_names
-        self._term_sums = torch.zeros(len(self._names), dtype=torch.float64)   # sum over steps of the robot mean
+        self._term_sums = torch.zeros(len(self._names), dtype=torch.float64, device=dev)  # Σ_steps of robot means
         self._term_steps = 0
-        self._boxes = torch.tensor(self.terrain.boxes, dtype=torch.float32)                 # [M, 6]
+        self._boxes = torch.tensor(self.terrain.boxes, **f32)                               # [M, 6]
         self._box_grid = (build_box_grid(self._boxes, cfg.box_slots.window)                 # [Gx, Gy, L] lists
                           if cfg.box_slots is not None else None)
-        self._slot_xy = torch.full((cfg.num_envs, 2), float("inf"))                       # centre of each selection
+        self._slot_xy = torch.full((cfg.num_envs, 2), float("inf"), device=dev)           # centre of each selection
         self._alloc_state()
         self._make_specs()
 
     # ------------------------------------------------------------------------------------------------ state / specs
     def _alloc_state(self) -> None:
-        N, A, P = self._N, self._A, self.cfg.sensor.num_points
-        z = torch.zeros
+        N, A, P, dev, g = self._N, self._A, self.cfg.sensor.num_points, self._dev, self._gen
+
+        def z(*shape: int, dtype: torch.dtype = torch.float32) -> Tensor:
+            return torch.zeros(*shape, dtype=dtype, device=dev)
+
         self.actions = z(N, A)
         self.last_actions = z(N, A)
         self.last_actions2 = z(N, A)
         self.last_qd = z(N, A)
         self.commands = z(N, 3)
-        self.physics_params = sample_physics(N, self.cfg.randomization, generator=self._gen)
-        self.episode_step = torch.zeros(N, dtype=torch.long)
+        self.physics_params = sample_physics(N, self.cfg.randomization, generator=g).to(dev)
+        self.episode_step = z(N, dtype=torch.long)
         self.push = z(N, 3)
-        self.push_age = torch.zeros(N, dtype=torch.long)
-        self.levels = torch.randint(0, self.cfg.max_init_level + 1, (N,), generator=self._gen)
-        self.cols = torch.arange(N) % self.terrain.tile_origins.shape[1]
+        self.push_age = z(N, dtype=torch.long)
+        self.levels = torch.randint(0, self.cfg.max_init_level + 1, (N,), generator=g).to(dev)
+        self.cols = torch.arange(N, device=dev) % self.terrain.tile_origins.shape[1]
         self.start_xy = z(N, 2)
         self.prev_foot = z(N, 4, 3)
         self.air_time = z(N, 4)                                    # [s] since each foot left the ground
-        self.last_contact = torch.zeros(N, 4, dtype=torch.bool)
-        self.prev_calf = torch.zeros(N, 4, dtype=torch.bool)
-        self.prev_thigh = torch.zeros(N, 4, dtype=torch.bool)
+        self.last_contact = z(N, 4, dtype=torch.bool)
+        self.prev_calf = z(N, 4, dtype=torch.bool)
+        self.prev_thigh = z(N, 4, dtype=torch.bool)
         self.points = z(N, P, 3)
-        self.points_mask = torch.zeros(N, P, dtype=torch.bool)
-        self.scan_age = torch.zeros(N, dtype=torch.long)
+        self.points_mask = z(N, P, dtype=torch.bool)
+        self.scan_age = z(N, dtype=torch.long)
         self.scan_time = z(N)
-        self.scan_phase = torch.randint(0, self.cfg.sensor.period_steps, (N,), generator=self._gen)
-        self.scan_count = torch.zeros(N, dtype=torch.long)
+        self.scan_phase = torch.randint(0, self.cfg.sensor.period_steps, (N,), generator=g).to(dev)
+        self.scan_count = z(N, dtype=torch.long)
         self.info = {k: z(N) for k in INFO_KEYS}
         self._first_reset = True
         self._last_obs: TensorDictBase | None = None
@@ -195,15 +214,16 @@ class QuadrupedEnv(EnvBase):
                 layout.SCAN_AGE: Unbounded((N,), dtype=torch.int64),
                 layout.SCAN_TIME: Unbounded((N,)),
             }
-        self.observation_spec = Composite(obs, shape=(N,))
-        self.action_spec = Unbounded((N, A))         # never clipped (REFERENCE section 3)
-        self.reward_spec = Unbounded((N, 1))
+        dev = self._dev
+        self.observation_spec = Composite(obs, shape=(N,)).to(dev)
+        self.action_spec = Unbounded((N, A), device=dev)         # never clipped (REFERENCE section 3)
+        self.reward_spec = Unbounded((N, 1), device=dev)
         self.full_done_spec = Composite(
             done=Categorical(2, (N, 1), dtype=torch.bool),
             terminated=Categorical(2, (N, 1), dtype=torch.bool),
             truncated=Categorical(2, (N, 1), dtype=torch.bool),
             shape=(N,),
-        )
+        ).to(dev)
 
     def _set_seed(self, seed: int | None) -> None:
         self._gen.manual_seed(0 if seed is None else int(seed))
@@ -243,7 +263,7 @@ class QuadrupedEnv(EnvBase):
         if tensordict is not None and "_reset" in tensordict.keys():
             mask = tensordict["_reset"].reshape(N)
         else:
-            mask = torch.ones(N, dtype=torch.bool)
+            mask = torch.ones(N, dtype=torch.bool, device=self._dev)
         ids = mask.nonzero().squeeze(-1)
         if ids.numel():
             self._reset_robots(ids)
@@ -259,7 +279,7 @@ class QuadrupedEnv(EnvBase):
         return out
 
     def _reset_robots(self, ids: Tensor) -> None:
-        n, g, cfg = ids.numel(), self._gen, self.cfg
+        n, g, cfg, dev = ids.numel(), self._gen, self.cfg, self._dev
         qpos = self.sim.qpos()
         if cfg.curriculum and not self._first_reset:
             dist = (qpos[ids, :2] - self.start_xy[ids]).norm(dim=-1)
@@ -267,26 +287,26 @@ class QuadrupedEnv(EnvBase):
             self.levels[ids] = update_levels(self.levels[ids], dist, cmd_dist, self.terrain.tile_size,
                                              self.terrain.tile_origins.shape[0], generator=g)
         origin = self._tile_origins[self.levels[ids], self.cols[ids]]                      # [n, 3]
-        xy = origin[:, :2] + (torch.rand(n, 2, generator=g) * 2 - 1) * cfg.spawn_xy
+        xy = origin[:, :2] + (torch.rand(n, 2, generator=g).to(dev) * 2 - 1) * cfg.spawn_xy
         if cfg.spawn_line > 0 and self._N > 1:
             xy[:, 1] += (ids.float() / (self._N - 1) * 2 - 1) * cfg.spawn_line
-        yaw = (torch.rand(n, generator=g) * 2 - 1) * cfg.spawn_yaw
-        new_qpos = torch.zeros(n, qpos.shape[1])
+        yaw = (torch.rand(n, generator=g).to(dev) * 2 - 1) * cfg.spawn_yaw
+        new_qpos = torch.zeros(n, qpos.shape[1], device=dev)
         new_qpos[:, :2] = xy
         new_qpos[:, 2] = self.terrain_height(xy) + cfg.robot.spawn_height
-        zero = torch.zeros(n)
+        zero = torch.zeros(n, device=dev)
         new_qpos[:, 3:7] = quat_from_euler(zero, zero, yaw)
         new_qpos[:, self._jq] = self._q0
-        self.physics_params[ids] = sample_physics(n, cfg.randomization, generator=g)
+        self.physics_params[ids] = sample_physics(n, cfg.randomization, generator=g).to(dev)
         self.sim.set_physics(ids, self.physics_params[ids])
-        self.sim.reset(ids, new_qpos, torch.zeros(n, self.model.nv))
+        self.sim.reset(ids, new_qpos, torch.zeros(n, self.model.nv, device=dev))
         self._refresh_boxes(ids, xy)
-        self.commands[ids] = sample_commands(n, cfg.commands, generator=g)
+        self.commands[ids] = sample_commands(n, cfg.commands, generator=g).to(dev)
         for buf in (self.actions, self.last_actions, self.last_actions2, self.last_qd, self.push):
             buf[ids] = 0.0
         self.push_age[ids] = 0
         if self._first_reset:   # spread time-outs over the episode (legged_gym)
-            self.episode_step[ids] = torch.randint(0, cfg.max_episode_steps, (n,), generator=g)
+            self.episode_step[ids] = torch.randint(0, cfg.max_episode_steps, (n,), generator=g).to(dev)
         else:
             self.episode_step[ids] = 0
         self.start_xy[ids] = xy
@@ -298,14 +318,14 @@ class QuadrupedEnv(EnvBase):
         for k in ("calf_collisions", "thigh_collisions", "distance"):
             self.info[k][ids] = 0.0
         if cfg.camera:
-            self.scan_phase[ids] = (torch.randint(0, cfg.sensor.period_steps, (n,), generator=g)
+            self.scan_phase[ids] = (torch.randint(0, cfg.sensor.period_steps, (n,), generator=g).to(dev)
                                     if self._first_reset else (-self.episode_step[ids]) % cfg.sensor.period_steps)
             self._scan(ids)
         self._first_reset = False
 
     def teleport(self, ids: Tensor, qpos: Tensor, qvel: Tensor | None = None) -> None:
         """Put robots ``ids`` in state qpos [n, nq], qvel [n, nv] now, with their terrain boxes (tests, evaluation)."""
-        qvel = torch.zeros(ids.numel(), self.model.nv) if qvel is None else qvel
+        qvel = torch.zeros(ids.numel(), self.model.nv, device=self._dev) if qvel is None else qvel
         self.sim.reset(ids, qpos, qvel)
         self._refresh_boxes(ids, qpos[:, :2])
 
@@ -354,7 +374,7 @@ class QuadrupedEnv(EnvBase):
         cfg = self.cfg
         a = tensordict["action"]
         if _all_finite(a):
-            bad_action = torch.zeros(self._N, dtype=torch.bool)
+            bad_action = torch.zeros(self._N, dtype=torch.bool, device=self._dev)
         else:
             bad_action = ~torch.isfinite(a).all(-1)
             a = torch.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0)
@@ -459,7 +479,7 @@ class QuadrupedEnv(EnvBase):
             "style_action_rate": lambda: R.cost_action_rate(a, a1),
             "style_smoothness": lambda: R.cost_smoothness(a, a1, a2),
         }
-        zero = torch.zeros(self._N)
+        zero = torch.zeros(self._N, device=self._dev)
         return [values[n]() if self._weights[i] != 0 else zero for i, n in enumerate(self._names)]
 
     def _resample_and_push(self, qvel: Tensor) -> None:
@@ -467,7 +487,7 @@ class QuadrupedEnv(EnvBase):
         every = round(cfg.commands.resample_s / self.dt)
         ids = (self.episode_step % every == 0).nonzero().squeeze(-1)
         if ids.numel():
-            self.commands[ids] = sample_commands(ids.numel(), cfg.commands, generator=g)
+            self.commands[ids] = sample_commands(ids.numel(), cfg.commands, generator=g).to(self._dev)
         self.push_age += 1
         self.push[self.push_age > round(1.0 / self.dt)] = 0.0                     # the push stays visible for 1 s
         rnd = cfg.randomization
@@ -475,8 +495,8 @@ class QuadrupedEnv(EnvBase):
             every_p = round(rnd.push_interval_s / self.dt)
             ids = (self.episode_step % every_p == 0).nonzero().squeeze(-1)
             if ids.numel():
-                dv = torch.zeros(ids.numel(), 3)
-                dv[:, :2] = (torch.rand(ids.numel(), 2, generator=g) * 2 - 1) * rnd.push_vel
+                dv = torch.zeros(ids.numel(), 3, device=self._dev)
+                dv[:, :2] = (torch.rand(ids.numel(), 2, generator=g).to(self._dev) * 2 - 1) * rnd.push_vel
                 qv = qvel[ids].clone()
                 qv[:, :2] += dv[:, :2]
                 self.sim.set_qvel(ids, qv)
@@ -489,7 +509,7 @@ class QuadrupedEnv(EnvBase):
         r = slice(None) if rows is None else rows
         N, S = qpos_s.shape[:2]
         quat_s = qpos_s[..., 3:7]
-        g_s = rotate_inverse(quat_s, torch.tensor(GRAVITY_WORLD).expand(N, S, 3))      # [N, S, 3]
+        g_s = rotate_inverse(quat_s, self._gravity.expand(N, S, 3))                    # [N, S, 3]
         omega_s = qvel_s[..., 3:6]
         q_rel_s = qpos_s[..., self._jq] - self._q0
         qd_s = qvel_s[..., self._jv]
@@ -545,8 +565,8 @@ def _all_finite(*xs: Tensor) -> bool:
     return bool(torch.isfinite(torch.stack([x.sum() for x in xs]).sum()))
 
 
-def _as_index(idx: np.ndarray) -> slice | Tensor:
+def _as_index(idx: np.ndarray, device: torch.device) -> slice | Tensor:
     """An index array as a slice where it is a contiguous ascending range (a view instead of a gather)."""
     if len(idx) and (np.diff(idx) == 1).all():
         return slice(int(idx[0]), int(idx[-1]) + 1)
-    return torch.as_tensor(idx)
+    return torch.as_tensor(idx, device=device)

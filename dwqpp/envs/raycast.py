@@ -42,11 +42,12 @@ def raycast_height_function(
     """
     o = origins if origins.dim() == 3 else origins[:, None].expand_as(dirs)            # [n, R, 3]
     M = max(1, int(max_range / step + 0.5))
-    t = torch.arange(1, M + 1, dtype=dirs.dtype) * (max_range / M)                     # [M]
+    dev = dirs.device
+    t = torch.arange(1, M + 1, dtype=dirs.dtype, device=dev) * (max_range / M)         # [M]
     o_r, d_r = o.reshape(-1, 3), dirs.reshape(-1, 3)                                    # [n*R, 3]
-    k = torch.zeros(o_r.shape[0], dtype=torch.long)                                    # first sample below
-    hit = torch.zeros(o_r.shape[0], dtype=torch.bool)
-    todo = torch.arange(o_r.shape[0])                                                   # rays not below yet
+    k = torch.zeros(o_r.shape[0], dtype=torch.long, device=dev)                        # first sample below
+    hit = torch.zeros(o_r.shape[0], dtype=torch.bool, device=dev)
+    todo = torch.arange(o_r.shape[0], device=dev)                                       # rays not below yet
     for m0 in range(0, M, chunk):
         p = o_r[todo, None] + t[m0 : m0 + chunk, None] * d_r[todo, None]              # [A, C, 3]
         below = p[..., 2] <= height_fn(p[..., :2])                                      # [A, C]

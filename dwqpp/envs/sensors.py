@@ -82,7 +82,7 @@ def livox_rays(num: int, vfov_deg: float, scan_index: Tensor) -> Tensor:
     Returns:
         [N, P, 3] unit directions.
     """
-    t = torch.arange(num, dtype=torch.float32) / num                     # [P]
+    t = torch.arange(num, dtype=torch.float32, device=scan_index.device) / num   # [P]
     phase = scan_index.to(torch.float32)[:, None] * 0.6180339887        # golden-ratio phase per scan, [N, 1]
     az = 2 * math.pi * (t[None] * 7.0 + phase)                            # [N, P]
     el = math.radians(vfov_deg / 2) * torch.sin(2 * math.pi * (t[None] * 11.0 + phase * 0.37))

@@ -41,16 +41,18 @@ def make_env(cfg: TrainCfg, *, seed: int, terrain: TerrainData | None = None,
 
     Order: delay (200 Hz) -> proprio noise -> Roll-Drop -> history; [extra (e.g. a failure mode) -> sensor bias ->
     point noise -> memory]. Evaluation switches the randomisers off with ``transforms.base.set_evaluation``.
+    The transforms draw on the env's device (their generators live there) and keep their state there.
     """
     base = QuadrupedEnv(cfg.env, terrain=terrain, seed=seed)
-    g = [torch.Generator().manual_seed(seed * 7919 + i + 1) for i in range(6)]
+    dev = base.device
+    g = [torch.Generator(device=dev).manual_seed(seed * 7919 + i + 1) for i in range(6)]
     o = cfg.obs
     chain = [ProprioDelay(o.delay, generator=g[0]), ProprioNoise(o.proprio_noise, generator=g[1]),
              RollDrop(o.roll_drop, generator=g[4]), ProprioHistory(o.history)]
     if not cfg.blind:
         chain += [*(extra or []), SensorBias(o.sensor_bias, generator=g[2]), PointNoise(o.point_noise, generator=g[3]),
                   ExteroceptiveMemory(o.memory)]
-    return TransformedEnv(base, Compose(*chain))
+    return TransformedEnv(base, Compose(*chain).to(dev))
 
 
 class RolloutNoise(TensorDictModuleBase):
@@ -67,18 +69,18 @@ class RolloutNoise(TensorDictModuleBase):
         self.deterministic = False
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
-        n = td.batch_size[0]
+        n, dev = td.batch_size[0], self.generator.device                               # the noise lives there
         if self.deterministic:
-            td.set("eps_p", torch.zeros(n, self.eps_p_dim))
-            td.set("boot_mask", torch.ones(n, 1, dtype=torch.bool))
+            td.set("eps_p", torch.zeros(n, self.eps_p_dim, device=dev))
+            td.set("boot_mask", torch.ones(n, 1, dtype=torch.bool, device=dev))
             if self.eps_pe_dim:
-                td.set("eps_pe", torch.zeros(n, self.eps_pe_dim))
+                td.set("eps_pe", torch.zeros(n, self.eps_pe_dim, device=dev))
             return td
-        td.set("eps_p", self.scale * torch.randn(n, self.eps_p_dim, generator=self.generator))
+        td.set("eps_p", self.scale * torch.randn(n, self.eps_p_dim, generator=self.generator, device=dev))
         if self.eps_pe_dim:
-            td.set("eps_pe", self.scale * torch.randn(n, self.eps_pe_dim, generator=self.generator))
+            td.set("eps_pe", self.scale * torch.randn(n, self.eps_pe_dim, generator=self.generator, device=dev))
         p = float(self.p_boot.p_boot)                                                     # AdaBoot buffer
-        td.set("boot_mask", torch.rand(n, 1, generator=self.generator) < p)
+        td.set("boot_mask", torch.rand(n, 1, generator=self.generator, device=dev) < p)
         return td
 
 
@@ -107,8 +109,12 @@ class Agent:
 
 
 def make_agent(cfg: TrainCfg, *, seed: int) -> Agent:
-    """Networks (DreamWaQ++ Sec. Encoders, Mixer; asymmetric actor-critic) and the composed loss (Eq. 6-14)."""
+    """Networks (DreamWaQ++ Sec. Encoders, Mixer; asymmetric actor-critic) and the composed loss (Eq. 6-14).
+
+    Everything lives on the env's device (``cfg.env.device``), the loss's and the rollout noise's generators too.
+    """
     torch.manual_seed(seed)                       # network initialisation; the recipe is the only seeding site
+    dev = cfg.env.device
     ctx, ac = cfg.context, cfg.actor_critic
     G = cfg.env.height_scan.num_points
     if cfg.blind:
@@ -122,16 +128,17 @@ def make_agent(cfg: TrainCfg, *, seed: int) -> Agent:
         in_keys = [layout.PROPRIO, "proprio_history", "memory_points", "memory_mask", layout.BASE_LIN_VEL,
                    "boot_mask", "eps_p", "eps_pe"]
         out_keys, eps_pe, height_decoder = list(POLICY_OUT), ctx.eps_pe_dim, encoder.height_decoder
+    policy.to(dev)
     module = TensorDictModule(policy, in_keys=in_keys, out_keys=out_keys)
     actor = ProbabilisticActor(module, in_keys=["loc", "scale"], distribution_class=IndependentNormal,
                                return_log_prob=True)
-    height_encoder = HeightEncoder(G, ctx.z_pe, ctx.height_encoder_hidden)
-    critic = ValueOperator(PrivilegedCritic(Critic(PRIVILEGED_DIM, ctx.z_pe, ac), height_encoder),
+    height_encoder = HeightEncoder(G, ctx.z_pe, ctx.height_encoder_hidden).to(dev)
+    critic = ValueOperator(PrivilegedCritic(Critic(PRIVILEGED_DIM, ctx.z_pe, ac).to(dev), height_encoder),
                            in_keys=[layout.PRIVILEGED, layout.HEIGHT_SCAN])
     loss = DreamWaQppLoss(actor, critic, cfg.loss, height_encoder=None if cfg.blind else height_encoder,
                           proprio_decoder=encoder.proprio.decoder, height_decoder=height_decoder,
-                          generator=torch.Generator().manual_seed(seed + 101))
-    noise = RolloutNoise(ctx.z_p, eps_pe, loss.adaboot, generator=torch.Generator().manual_seed(seed + 202),
-                         scale=cfg.latent_noise)
+                          generator=torch.Generator(device=dev).manual_seed(seed + 101)).to(dev)
+    noise = RolloutNoise(ctx.z_p, eps_pe, loss.adaboot,
+                         generator=torch.Generator(device=dev).manual_seed(seed + 202), scale=cfg.latent_noise)
     return Agent(actor=actor, rollout_policy=TensorDictSequential(noise, actor), noise=noise, critic=critic,
                  loss=loss, encoder=encoder, policy_module=policy)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import warnings
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -80,7 +81,11 @@ def load_checkpoint(path: Path, trainer: Trainer) -> None:
     gens = _generators(trainer)
     for k, s in state["generators"].items():
         if k in gens:
-            gens[k].set_state(s)
+            try:
+                gens[k].set_state(s)
+            except RuntimeError:     # saved by a run on another device (CPU and CUDA generator states differ)
+                warnings.warn(f"{path}: generator {k!r} was saved on another device; it starts from its seed",
+                              stacklevel=2)
     trainer.iteration = state["iteration"]
     trainer.frames = state["frames"]
     trainer.wall = state["wall_s"]

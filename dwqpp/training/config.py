@@ -161,8 +161,9 @@ def large_preset() -> TrainCfg:
 
     Collection runs in the learner's process by default; ``--collector ray --ray-workers W`` spreads the 4,096
     robots over W Ray workers (4,096 / W each, W a divisor of 4,096), ``--ray-address auto`` on a running cluster.
-    ``--env.backend warp`` steps the physics with MuJoCo Warp (``pip install -e ".[gpu]"``); the env's own buffers
-    are CPU tensors, so today that means Warp's CPU device (``warp_device="cpu"``), not yet a GPU.
+    ``--env.backend warp --env.warp-device cuda`` steps the physics with MuJoCo Warp on a GPU (``pip install -e
+    ".[gpu]"``), with the env, the observation transforms, the networks and the PPO update on that GPU too (untested
+    on a GPU so far: README "GPU backend").
     """
     return dataclasses.replace(
         TrainCfg(), env=dataclasses.replace(TrainCfg().env, num_envs=4096), context=ContextCfg(),

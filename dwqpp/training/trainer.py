@@ -194,7 +194,8 @@ class Trainer:
 
     def _rollout_stats(self, batch: TensorDictBase) -> dict:
         """Per-iteration diagnostics from the rollout [N, T]; episode returns feed AdaBoot (Eq. 7)."""
-        nxt = batch["next"]
+        nxt = batch["next"].select("reward", "done", "terminated", layout.COMMAND_KEY, layout.BASE_LIN_VEL,
+                                   "info").cpu()                               # the statistics live on the CPU
         reward = nxt["reward"][..., 0]                                        # [N, T]
         done = nxt["done"][..., 0]
         finished, lengths = [], []

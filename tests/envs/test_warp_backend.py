@@ -53,14 +53,17 @@ FLAT = TerrainCfg(tile_types=("flat",), proportions=(1.0,), num_levels=1, num_co
 NO_PUSH = RandomizationCfg(push_vel=0.0)
 
 
-def pair(cfg: QuadrupedCfg, **kw: object) -> tuple[QuadrupedEnv, QuadrupedEnv]:
-    """The same env on both backends, reset (same seed: same physics, spawns and commands)."""
+CUDA = pytest.mark.skipif(not torch.cuda.is_available(), reason="needs an NVIDIA GPU (the library's device machine)")
+
+
+def pair(cfg: QuadrupedCfg, device: str = "cpu", **kw: object) -> tuple[QuadrupedEnv, QuadrupedEnv]:
+    """The same env on both backends (warp on ``device``), reset: same seed, same physics, spawns and commands."""
     envs = (QuadrupedEnv(dataclasses.replace(cfg, backend="mujoco"), seed=3, **kw),
-            QuadrupedEnv(dataclasses.replace(cfg, backend="warp"), seed=3, **kw))
+            QuadrupedEnv(dataclasses.replace(cfg, backend="warp", warp_device=device), seed=3, **kw))
     for env in envs:
         env.reset()
     assert isinstance(envs[1].sim, WarpBackend)
-    assert torch.equal(envs[0].physics_params, envs[1].physics_params)
+    assert torch.equal(envs[0].physics_params, envs[1].physics_params.cpu())   # drawn on the CPU for both
     return envs
 
 
@@ -76,13 +79,13 @@ def run_side_by_side(envs: tuple[QuadrupedEnv, QuadrupedEnv], *, reset_at: int |
             for env in envs:
                 env.reset(TensorDict({"_reset": mask}, batch_size=[N]))
         td = TensorDict({"action": 0.1 * torch.randn(N, 12, generator=gen)}, batch_size=[N])
-        out_c, out_w = cpu._step(td.clone()), wrp._step(td.clone())
+        out_c, out_w = cpu._step(td.clone()), wrp._step(td.clone().to(wrp.device)).cpu()
         assert torch.equal(out_c["terminated"], out_w["terminated"]), f"terminations differ at step {k}"
-        q_c, q_w = cpu.sim.qpos(), wrp.sim.qpos()
+        q_c, q_w = cpu.sim.qpos(), wrp.sim.qpos().cpu()
         dev["proprio"] = max(dev["proprio"], (out_c[layout.PROPRIO] - out_w[layout.PROPRIO]).abs().max().item())
         dev["q"] = max(dev["q"], (q_c[:, cpu._jq] - q_w[:, wrp._jq]).abs().max().item())
         dev["base"] = max(dev["base"], (q_c[:, :3] - q_w[:, :3]).abs().max().item())
-        same = ((cpu.sim.sensordata() > 0) == (wrp.sim.sensordata() > 0)).all(-1)          # [N] contacts agree
+        same = ((cpu.sim.sensordata() > 0) == (wrp.sim.sensordata().cpu() > 0)).all(-1)    # [N] contacts agree
         dr = (out_c["reward"] - out_w["reward"])[:, 0].abs()                               # [N]
         dev["reward"] = max(dev["reward"], dr[same].max().item() if same.any() else 0.0)
     return dev
@@ -97,6 +100,28 @@ def test_flat_ground_agrees_with_mujoco_for_100_steps() -> None:
     """Preset physics, randomized parameters, camera scans, a partial reset at step 50 (measured: 1e-6 rad)."""
     cfg = QuadrupedCfg(num_envs=4, terrain=FLAT, camera=True, nthread=1, randomization=NO_PUSH)
     assert_agree(run_side_by_side(pair(cfg), reset_at=50))
+
+
+def tensors_off(env: QuadrupedEnv) -> list[str]:
+    """Names of the env's tensor attributes (and info counters) not on its device."""
+    named = {k: v for k, v in vars(env).items() if torch.is_tensor(v)} | {f"info.{k}": v for k, v in env.info.items()}
+    return [k for k, v in named.items() if v.device != env.device]
+
+
+def test_env_tensors_live_on_the_env_device() -> None:
+    env = QuadrupedEnv(QuadrupedCfg(num_envs=2, terrain=FLAT, nthread=1, backend="warp"), seed=0)
+    assert env.device == torch.device("cpu") and tensors_off(env) == []
+
+
+@CUDA
+def test_cuda_env_keeps_its_state_on_the_gpu_and_agrees_with_mujoco() -> None:
+    """The flat-ground scenario with the warp backend on the GPU (device machine only): every env tensor, the
+    observations and the rewards on CUDA, the same tolerance against ``mujoco.batch`` as Warp's CPU device."""
+    cfg = QuadrupedCfg(num_envs=4, terrain=FLAT, camera=True, nthread=1, randomization=NO_PUSH)
+    envs = pair(cfg, device="cuda")
+    assert envs[1].device.type == "cuda" and tensors_off(envs[1]) == []
+    check_env_specs(QuadrupedEnv(dataclasses.replace(cfg, backend="warp", warp_device="cuda"), seed=0))
+    assert_agree(run_side_by_side(envs, reset_at=50))
 
 
 def test_pushed_robots_agree_with_a_converged_solver() -> None:
@@ -200,7 +225,10 @@ def test_backend_field_is_validated_and_missing_warp_is_explained(monkeypatch: p
     with pytest.raises(ValueError, match="backend"):
         QuadrupedCfg(backend="isaac")
     with pytest.raises(ValueError, match="warp_device"):
-        QuadrupedCfg(backend="warp", warp_device="cuda")
+        QuadrupedCfg(backend="warp", warp_device="gpu0")
+    with pytest.raises(ValueError, match="needs backend='warp'"):
+        QuadrupedCfg(backend="mujoco", warp_device="cuda")
+    assert QuadrupedCfg(backend="warp", warp_device="cuda:1").device == torch.device("cuda:1")
     monkeypatch.setitem(sys.modules, "mujoco_warp", None)         # import mujoco_warp now raises ImportError
     with pytest.raises(ImportError, match=r'pip install -e "\.\[gpu\]"'):
         QuadrupedEnv(QuadrupedCfg(num_envs=1, terrain=FLAT, camera=False, backend="warp"))
