@@ -271,10 +271,9 @@ class _StepUndo:
     """The parameters and the optimizer's state as they were before the last step, to take that step back.
 
     ``save`` copies into buffers kept between calls (CPU preset: 273k parameters, 3.3 MB with Adam's moments,
-    0.6 ms), ``restore`` copies them back. The trust-region
-    guard of :meth:`Trainer._update` (``ppo.max_kl``) uses it: a fixed-lr PPO run diverged in two iterations
-    (approximate KL 0.6 -> 817 -> 5.6e7, action-rate cost -8.7e5 per step): an undone step never reaches a
-    rollout.
+    0.6 ms), ``restore`` copies them back. The trust-region guard of :meth:`Trainer._update` (``ppo.max_kl``) uses
+    it: a fixed-lr PPO run diverged in two iterations (approximate KL 0.6 -> 817 -> 5.6e7, action-rate cost -8.7e5
+    per step), and an undone step never reaches a rollout.
     """
 
     def __init__(self, params: list[torch.nn.Parameter], optim: torch.optim.Optimizer) -> None:
