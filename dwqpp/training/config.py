@@ -86,8 +86,9 @@ class TrainCfg:
     actor_critic: ActorCriticCfg = ActorCriticCfg(init_std=1.0, actor_hidden=(256, 128, 64),
                                                   critic_hidden=(256, 128, 64))   # 2x cheaper update on CPU
     loss: DreamWaQppLossCfg = DreamWaQppLossCfg()
-    # fixed lr: the KL-adaptive schedule fell to 1e-5 and stalled (README); the trust-region guard instead: per
-    # iteration the largest minibatch KL is 0.05-0.13, a run without the guard diverged after 0.24, 0.62, 817
+    # fixed lr: the KL-adaptive schedule fell to 1e-5 and stalled (README); the trust-region guard instead: a run
+    # without it diverged after iteration-mean KLs of 0.24, 0.62, 817; with it, 873 iterations had largest minibatch
+    # KLs of 0.04-0.58 (mostly 0.05-0.13) and it fired in 7
     ppo: PPOCfg = PPOCfg(desired_kl=0.0, max_kl=0.3)
     reward_curriculum: RewardCurriculumCfg = RewardCurriculumCfg()
     blind: bool = False              # DreamWaQ baseline: no exteroception at all
