@@ -113,7 +113,6 @@ class QuadrupedEnv(EnvBase):
         dev = cfg.device
         super().__init__(batch_size=torch.Size([cfg.num_envs]), device=dev)
         self.cfg = cfg
-        self._dev = dev
         self._gen = torch.Generator().manual_seed(seed)           # CPU: the same draws on every device
         self.terrain = (terrain if terrain is not None
                         else generate_terrain(cfg.terrain, rng=np.random.default_rng(seed)))
@@ -160,7 +159,7 @@ class QuadrupedEnv(EnvBase):
 
     # ------------------------------------------------------------------------------------------------ state / specs
     def _alloc_state(self) -> None:
-        N, A, P, dev, g = self._N, self._A, self.cfg.sensor.num_points, self._dev, self._gen
+        N, A, P, dev, g = self._N, self._A, self.cfg.sensor.num_points, self.device, self._gen
 
         def z(*shape: int, dtype: torch.dtype = torch.float32) -> Tensor:
             return torch.zeros(*shape, dtype=dtype, device=dev)
@@ -214,7 +213,7 @@ class QuadrupedEnv(EnvBase):
                 layout.SCAN_AGE: Unbounded((N,), dtype=torch.int64),
                 layout.SCAN_TIME: Unbounded((N,)),
             }
-        dev = self._dev
+        dev = self.device
         self.observation_spec = Composite(obs, shape=(N,)).to(dev)
         self.action_spec = Unbounded((N, A), device=dev)         # never clipped (REFERENCE section 3)
         self.reward_spec = Unbounded((N, 1), device=dev)
@@ -263,7 +262,7 @@ class QuadrupedEnv(EnvBase):
         if tensordict is not None and "_reset" in tensordict.keys():
             mask = tensordict["_reset"].reshape(N)
         else:
-            mask = torch.ones(N, dtype=torch.bool, device=self._dev)
+            mask = torch.ones(N, dtype=torch.bool, device=self.device)
         ids = mask.nonzero().squeeze(-1)
         if ids.numel():
             self._reset_robots(ids)
@@ -279,7 +278,7 @@ class QuadrupedEnv(EnvBase):
         return out
 
     def _reset_robots(self, ids: Tensor) -> None:
-        n, g, cfg, dev = ids.numel(), self._gen, self.cfg, self._dev
+        n, g, cfg, dev = ids.numel(), self._gen, self.cfg, self.device
         qpos = self.sim.qpos()
         if cfg.curriculum and not self._first_reset:
             dist = (qpos[ids, :2] - self.start_xy[ids]).norm(dim=-1)
@@ -325,7 +324,7 @@ class QuadrupedEnv(EnvBase):
 
     def teleport(self, ids: Tensor, qpos: Tensor, qvel: Tensor | None = None) -> None:
         """Put robots ``ids`` in state qpos [n, nq], qvel [n, nv] now, with their terrain boxes (tests, evaluation)."""
-        qvel = torch.zeros(ids.numel(), self.model.nv, device=self._dev) if qvel is None else qvel
+        qvel = torch.zeros(ids.numel(), self.model.nv, device=self.device) if qvel is None else qvel
         self.sim.reset(ids, qpos, qvel)
         self._refresh_boxes(ids, qpos[:, :2])
 
@@ -374,7 +373,7 @@ class QuadrupedEnv(EnvBase):
         cfg = self.cfg
         a = tensordict["action"]
         if _all_finite(a):
-            bad_action = torch.zeros(self._N, dtype=torch.bool, device=self._dev)
+            bad_action = torch.zeros(self._N, dtype=torch.bool, device=self.device)
         else:
             bad_action = ~torch.isfinite(a).all(-1)
             a = torch.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0)
@@ -479,7 +478,7 @@ class QuadrupedEnv(EnvBase):
             "style_action_rate": lambda: R.cost_action_rate(a, a1),
             "style_smoothness": lambda: R.cost_smoothness(a, a1, a2),
         }
-        zero = torch.zeros(self._N, device=self._dev)
+        zero = torch.zeros(self._N, device=self.device)
         return [values[n]() if self._weights[i] != 0 else zero for i, n in enumerate(self._names)]
 
     def _resample_and_push(self, qvel: Tensor) -> None:
@@ -487,7 +486,7 @@ class QuadrupedEnv(EnvBase):
         every = round(cfg.commands.resample_s / self.dt)
         ids = (self.episode_step % every == 0).nonzero().squeeze(-1)
         if ids.numel():
-            self.commands[ids] = sample_commands(ids.numel(), cfg.commands, generator=g).to(self._dev)
+            self.commands[ids] = sample_commands(ids.numel(), cfg.commands, generator=g).to(self.device)
         self.push_age += 1
         self.push[self.push_age > round(1.0 / self.dt)] = 0.0                     # the push stays visible for 1 s
         rnd = cfg.randomization
@@ -495,8 +494,8 @@ class QuadrupedEnv(EnvBase):
             every_p = round(rnd.push_interval_s / self.dt)
             ids = (self.episode_step % every_p == 0).nonzero().squeeze(-1)
             if ids.numel():
-                dv = torch.zeros(ids.numel(), 3, device=self._dev)
-                dv[:, :2] = (torch.rand(ids.numel(), 2, generator=g).to(self._dev) * 2 - 1) * rnd.push_vel
+                dv = torch.zeros(ids.numel(), 3, device=self.device)
+                dv[:, :2] = (torch.rand(ids.numel(), 2, generator=g).to(self.device) * 2 - 1) * rnd.push_vel
                 qv = qvel[ids].clone()
                 qv[:, :2] += dv[:, :2]
                 self.sim.set_qvel(ids, qv)
