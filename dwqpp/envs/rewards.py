@@ -59,6 +59,18 @@ def cost_foot_clearance(foot_height: Tensor, foot_vel_xy: Tensor, target: float)
     return ((target - foot_height).pow(2) * foot_vel_xy.norm(dim=-1)).sum(-1)
 
 
+def lookahead_points(foot_xy: Tensor, foot_vel_xy: Tensor, distance: float, min_speed: float = 0.05) -> Tensor:
+    """p_xy + distance * v_xy / ||v_xy|| for feet moving faster than ``min_speed`` [m/s], else p_xy.
+
+    The foot-clearance height can be taken against max(terrain under the foot, terrain at this point), so a foot
+    swinging low towards a stair riser pays for the riser's top before it hits it (``foot_clearance_lookahead``;
+    not in DreamWaQ, whose term measures against the terrain under the foot only). [N, F, 2] x2 -> [N, F, 2].
+    """
+    speed = foot_vel_xy.norm(dim=-1, keepdim=True)                                     # [N, F, 1]
+    step = foot_vel_xy * (distance / speed.clamp(min=min_speed))                       # [N, F, 2]
+    return torch.where(speed > min_speed, foot_xy + step, foot_xy)
+
+
 def cost_action_rate(a: Tensor, a_prev: Tensor) -> Tensor:
     """||a_t - a_{t-1}||^2. [N, A] x2 -> [N]."""
     return (a - a_prev).pow(2).sum(-1)
@@ -111,7 +123,7 @@ def cost_collision(count: Tensor) -> Tensor:
     return count
 
 
-_SETTINGS = ("foot_clearance_target", "only_positive")      # RewardCfg fields that are not weights
+_SETTINGS = ("foot_clearance_target", "foot_clearance_lookahead", "only_positive")   # RewardCfg fields, not weights
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -141,6 +153,9 @@ class RewardCfg:
     style_action_rate: float = -1.5e-5
     style_smoothness: float = -1.5e-5
     foot_clearance_target: float = 0.12          # p^des_z [m]
+    foot_clearance_lookahead: float = 0.0        # > 0: clearance measured against the higher of the terrain under a
+                                                 # moving foot and this far ahead of it along its velocity [m]
+                                                 # (lookahead_points; 0 = DreamWaQ's term)
     only_positive: bool = True                   # clip the total at 0 (legged_gym default): with negative totals
                                                  # and terminations, falling early would pay
 
@@ -154,6 +169,9 @@ class RewardCfg:
                 raise ValueError(f"{f.name} is a cost_* term: its weight must be <= 0, got {v}")
         if not (0.0 < self.foot_clearance_target <= 0.5):
             raise ValueError(f"foot_clearance_target must be in (0, 0.5] m, got {self.foot_clearance_target}")
+        if not (0.0 <= self.foot_clearance_lookahead <= 0.5):
+            raise ValueError(f"foot_clearance_lookahead must be in [0, 0.5] m (0 = off), "
+                             f"got {self.foot_clearance_lookahead}")
 
     @property
     def term_names(self) -> tuple[str, ...]:

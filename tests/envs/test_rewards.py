@@ -1,6 +1,9 @@
 """Reward helpers: filtered touchdowns (legged_gym) and the air-time reward, hand-computed."""
 
+import pytest
 import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from dwqpp.envs import rewards as R
 
@@ -40,3 +43,45 @@ def test_feet_air_time_reward_hand_computed():
     r = R.reward_feet_air_time(air, first, torch.tensor([True]), target=0.5)
     assert torch.allclose(r, torch.tensor([(0.6 - 0.5) + (0.2 - 0.5)]))
     assert R.reward_feet_air_time(air, first, torch.tensor([False])).item() == 0.0
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), distance=st.floats(0.0, 0.5))
+def test_lookahead_points_move_moving_feet_by_the_distance_along_their_velocity(seed, distance):
+    g = torch.Generator().manual_seed(seed)
+    xy = torch.rand(3, 4, 2, generator=g) * 10                                        # [N, F, 2]
+    vel = torch.randn(3, 4, 2, generator=g)
+    vel[0, 0] = 0.0                                                                    # a foot at rest
+    vel[1, 1] = torch.tensor([0.03, 0.0])                                             # slower than min_speed
+    out = R.lookahead_points(xy, vel, distance, min_speed=0.05)
+    moving = vel.norm(dim=-1) > 0.05                                                   # [N, F]
+    step = out - xy
+    assert torch.allclose(step[~moving], torch.zeros_like(step[~moving]))
+    assert torch.allclose(step[moving].norm(dim=-1), torch.full_like(step[moving][:, 0], distance), atol=1e-5)
+    if distance > 1e-3:                                                                # along the velocity
+        cos = (step[moving] * vel[moving]).sum(-1) / (step[moving].norm(dim=-1) * vel[moving].norm(dim=-1))
+        assert torch.allclose(cos, torch.ones_like(cos), atol=1e-5)
+
+
+def test_foot_clearance_against_the_riser_ahead_hand_computed():
+    """A foot 8 cm up at x = 0.95 m swings +x at 1 m/s towards a 10 cm step starting at x = 1.0 m (flat before)."""
+    foot = torch.tensor([[[0.95, 0.0]]])                                               # [1, 1, 2]
+    vel = torch.tensor([[[1.0, 0.0]]])
+    ground = lambda xy: torch.where(xy[..., 0] >= 1.0, 0.10, 0.0)                      # noqa: E731  step at 1.0 m
+    ahead = R.lookahead_points(foot, vel, 0.1)                                         # x = 1.05: on the step
+    assert torch.allclose(ahead, torch.tensor([[[1.05, 0.0]]]))
+    z = torch.tensor([[0.08]])
+    h = torch.minimum(z - ground(foot), z - ground(ahead))                             # 0.08 - 0.10 = -0.02
+    assert torch.allclose(h, torch.tensor([[-0.02]]))
+    cost = R.cost_foot_clearance(h, vel, target=0.12)                                 # (0.12 + 0.02)^2 * 1
+    assert torch.allclose(cost, torch.tensor([0.0196]))
+    plain = R.cost_foot_clearance(z - ground(foot), vel, target=0.12)                 # (0.12 - 0.08)^2 * 1
+    assert torch.allclose(plain, torch.tensor([0.0016]))
+
+
+def test_reward_cfg_rejects_a_lookahead_out_of_range_by_name():
+    with pytest.raises(ValueError, match="foot_clearance_lookahead"):
+        R.RewardCfg(foot_clearance_lookahead=-0.1)
+    with pytest.raises(ValueError, match="foot_clearance_lookahead"):
+        R.RewardCfg(foot_clearance_lookahead=0.6)
+    assert "foot_clearance_lookahead" not in R.RewardCfg().term_names               # a setting, not a weight
