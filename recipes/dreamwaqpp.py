@@ -3,6 +3,7 @@
     python recipes/dreamwaqpp.py                      # the CPU default (512 robots, curriculum terrain)
     python recipes/dreamwaqpp.py --preset smoke       # about a minute
     python recipes/dreamwaqpp.py --preset large       # paper-sized
+    python recipes/dreamwaqpp.py --preset stairs --resume   # then the stairs phase, on the same run
     python recipes/dreamwaqpp.py --resume             # continue runs/dreamwaqpp/checkpoint.pt
     python recipes/dreamwaqpp.py --help               # every field, e.g. --env.num-envs 1024 --ppo.lr 3e-4
 """

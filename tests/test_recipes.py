@@ -145,3 +145,16 @@ def test_bad_input_is_refused_before_any_work(tmp_path: Path) -> None:
     assert res.returncode != 0 and "num_envs" in res.stderr
     res = run("play.py", str(tmp_path / "missing.pt"))
     assert res.returncode != 0 and "does not exist" in res.stderr
+
+
+def test_stairs_preset_is_the_documented_command_line() -> None:
+    """``--preset stairs`` and the flags written in checkpoints/README.md for the stairs phase give one config."""
+    sys.path.insert(0, str(ROOT / "recipes"))
+    import dreamwaqpp as recipe
+
+    flags = ["--env.terrain.proportions", "0.0625", "0.125", "0.0625", "0.0625", "0.375", "0.1875", "0.0625", "0.0625",
+             "--env.terrain.min-step-height", "0.02", "--env.commands.yaw-rate", "-0.25", "0.25",
+             "--env.rewards.foot-clearance", "-10.0", "--env.rewards.foot-clearance-lookahead", "0.1",
+             "--iterations", "3000"]
+    assert recipe.parse(["--preset", "stairs"]) == recipe.parse(flags)
+    assert recipe.parse(["--preset", "stairs"]) != recipe.parse([])

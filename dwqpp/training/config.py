@@ -157,6 +157,25 @@ def smoke_preset() -> TrainCfg:
     )
 
 
+def stairs_preset() -> TrainCfg:
+    """The stairs phase of ``checkpoints/dreamwaqpp_clearance/``: ``--preset stairs --resume`` after the CPU preset.
+
+    On top of the CPU preset: 6 of 16 columns stairs-up (flat and rough keep theirs), first stair level 2 cm, yaw-rate
+    commands within +-0.25 rad/s (straighter paths out of the stair pits), and a foot-clearance cost 1,000x DreamWaQ's
+    (-10) measured against the riser 0.1 m ahead of each moving foot (``RewardCfg.foot_clearance_lookahead``): the
+    gait learned with DreamWaQ's term swung its hind feet 4-5 cm high on average, and a stalled robot stood with a
+    foot pressed against a riser (README "Training status").
+    """
+    base = TrainCfg()
+    env = base.env
+    terrain = dataclasses.replace(env.terrain, proportions=(0.0625, 0.125, 0.0625, 0.0625, 0.375, 0.1875, 0.0625,
+                                                             0.0625), min_step_height=0.02)
+    rewards = dataclasses.replace(env.rewards, foot_clearance=-10.0, foot_clearance_lookahead=0.1)
+    commands = dataclasses.replace(env.commands, yaw_rate=(-0.25, 0.25))
+    return dataclasses.replace(base, env=dataclasses.replace(env, terrain=terrain, rewards=rewards, commands=commands),
+                               iterations=3000)     # out_dir as the CPU preset's: --resume continues its run
+
+
 def large_preset() -> TrainCfg:
     """Paper-sized: 4,096 robots, full-width networks (paper widths); for a big machine or a GPU backend.
 
@@ -180,4 +199,4 @@ def blind(cfg: TrainCfg) -> TrainCfg:
                                loss=dreamwaq_loss_cfg())
 
 
-PRESETS = {"cpu": cpu_preset, "smoke": smoke_preset, "large": large_preset}
+PRESETS = {"cpu": cpu_preset, "smoke": smoke_preset, "stairs": stairs_preset, "large": large_preset}
