@@ -147,9 +147,9 @@ def test_bad_input_is_refused_before_any_work(tmp_path: Path) -> None:
     assert res.returncode != 0 and "does not exist" in res.stderr
 
 
-def test_stairs_preset_is_the_documented_command_line() -> None:
+def test_stairs_preset_is_the_documented_command_line(monkeypatch: pytest.MonkeyPatch) -> None:
     """``--preset stairs`` and the flags written in checkpoints/README.md for the stairs phase give one config."""
-    sys.path.insert(0, str(ROOT / "recipes"))
+    monkeypatch.syspath_prepend(str(ROOT / "recipes"))
     import dreamwaqpp as recipe
 
     flags = ["--env.terrain.proportions", "0.0625", "0.125", "0.0625", "0.0625", "0.375", "0.1875", "0.0625", "0.0625",

@@ -453,10 +453,8 @@ class QuadrupedEnv(EnvBase):
         cfg = self.cfg
         qdd = (qd - self.last_qd) / self.dt
         base_h = qpos[:, 2] - self.terrain_height(qpos[:, :2])
-        foot_h = feet[..., 2] - self.terrain_height(feet[..., :2])                    # [N, 4]
-        if cfg.rewards.foot_clearance_lookahead > 0.0:                                # the riser ahead counts too
-            ahead = R.lookahead_points(feet[..., :2], foot_vel[..., :2], cfg.rewards.foot_clearance_lookahead)
-            foot_h = torch.minimum(foot_h, feet[..., 2] - self.terrain_height(ahead))  # [N, 4]
+        foot_h = R.foot_clearance_height(feet, foot_vel[..., :2], self.terrain_height,
+                                         cfg.rewards.foot_clearance_lookahead)         # [N, 4]
         a, a1, a2 = self.actions, self.last_actions, self.last_actions2
         values = {
             "lin_vel_tracking": lambda: R.reward_lin_vel_tracking(self.commands[:, :2], v[:, :2]),

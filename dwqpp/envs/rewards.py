@@ -8,6 +8,7 @@ weights a scheduler anneals once per iteration through :meth:`QuadrupedEnv.set_r
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, fields
 
 import torch
@@ -69,6 +70,17 @@ def lookahead_points(foot_xy: Tensor, foot_vel_xy: Tensor, distance: float, min_
     speed = foot_vel_xy.norm(dim=-1, keepdim=True)                                     # [N, F, 1]
     step = foot_vel_xy * (distance / speed.clamp(min=min_speed))                       # [N, F, 2]
     return torch.where(speed > min_speed, foot_xy + step, foot_xy)
+
+
+def foot_clearance_height(feet: Tensor, foot_vel_xy: Tensor, height: Callable[[Tensor], Tensor],
+                          lookahead: float = 0.0) -> Tensor:
+    """Foot height for :func:`cost_foot_clearance`: p_z - terrain(p_xy), or with ``lookahead`` > 0
+    p_z - max(terrain(p_xy), terrain(:func:`lookahead_points`)). feet [N, F, 3], foot_vel_xy [N, F, 2],
+    ``height`` maps xy [..., 2] -> [...] (the env's exact terrain height) -> [N, F]."""
+    h = feet[..., 2] - height(feet[..., :2])                                           # [N, F]
+    if lookahead > 0.0:
+        h = torch.minimum(h, feet[..., 2] - height(lookahead_points(feet[..., :2], foot_vel_xy, lookahead)))
+    return h
 
 
 def cost_action_rate(a: Tensor, a_prev: Tensor) -> Tensor:

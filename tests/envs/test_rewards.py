@@ -65,18 +65,19 @@ def test_lookahead_points_move_moving_feet_by_the_distance_along_their_velocity(
 
 def test_foot_clearance_against_the_riser_ahead_hand_computed():
     """A foot 8 cm up at x = 0.95 m swings +x at 1 m/s towards a 10 cm step starting at x = 1.0 m (flat before)."""
-    foot = torch.tensor([[[0.95, 0.0]]])                                               # [1, 1, 2]
+    feet = torch.tensor([[[0.95, 0.0, 0.08]]])                                         # [1, 1, 3]
     vel = torch.tensor([[[1.0, 0.0]]])
     ground = lambda xy: torch.where(xy[..., 0] >= 1.0, 0.10, 0.0)                      # noqa: E731  step at 1.0 m
-    ahead = R.lookahead_points(foot, vel, 0.1)                                         # x = 1.05: on the step
+    ahead = R.lookahead_points(feet[..., :2], vel, 0.1)                                # x = 1.05: on the step
     assert torch.allclose(ahead, torch.tensor([[[1.05, 0.0]]]))
-    z = torch.tensor([[0.08]])
-    h = torch.minimum(z - ground(foot), z - ground(ahead))                             # 0.08 - 0.10 = -0.02
+    h = R.foot_clearance_height(feet, vel, ground, lookahead=0.1)                      # 0.08 - 0.10 = -0.02
     assert torch.allclose(h, torch.tensor([[-0.02]]))
-    cost = R.cost_foot_clearance(h, vel, target=0.12)                                 # (0.12 + 0.02)^2 * 1
-    assert torch.allclose(cost, torch.tensor([0.0196]))
-    plain = R.cost_foot_clearance(z - ground(foot), vel, target=0.12)                 # (0.12 - 0.08)^2 * 1
-    assert torch.allclose(plain, torch.tensor([0.0016]))
+    assert torch.allclose(R.cost_foot_clearance(h, vel, target=0.12), torch.tensor([0.0196]))   # (0.12 + 0.02)^2
+    plain = R.foot_clearance_height(feet, vel, ground)                                 # lookahead 0: DreamWaQ's
+    assert torch.allclose(plain, torch.tensor([[0.08]]))
+    assert torch.allclose(R.cost_foot_clearance(plain, vel, target=0.12), torch.tensor([0.0016]))  # (0.12 - 0.08)^2
+    still = R.foot_clearance_height(feet, torch.zeros_like(vel), ground, lookahead=0.1)  # a foot at rest looks down
+    assert torch.allclose(still, torch.tensor([[0.08]]))
 
 
 def test_reward_cfg_rejects_a_lookahead_out_of_range_by_name():
