@@ -166,7 +166,7 @@ def stairs_preset() -> TrainCfg:
     gait learned with DreamWaQ's term swung its hind feet 4-5 cm high on average, and a stalled robot stood with a
     foot pressed against a riser (README "Training status").
     """
-    base = TrainCfg()
+    base = cpu_preset()
     env = base.env
     terrain = dataclasses.replace(env.terrain, proportions=(0.0625, 0.125, 0.0625, 0.0625, 0.375, 0.1875, 0.0625,
                                                              0.0625), min_step_height=0.02)
