@@ -171,6 +171,7 @@ class QuadrupedEnv(EnvBase):
         self.commands = z(N, 3)
         self.physics_params = sample_physics(N, self.cfg.randomization, generator=g).to(dev)
         self.episode_step = z(N, dtype=torch.long)
+        self.episode_start = z(N, dtype=torch.long)                # step an episode began at (staggered first ones)
         self.push = z(N, 3)
         self.push_age = z(N, dtype=torch.long)
         self.levels = torch.randint(0, self.cfg.max_init_level + 1, (N,), generator=g).to(dev)
@@ -282,7 +283,10 @@ class QuadrupedEnv(EnvBase):
         qpos = self.sim.qpos()
         if cfg.curriculum and not self._first_reset:
             dist = (qpos[ids, :2] - self.start_xy[ids]).norm(dim=-1)
-            cmd_dist = self.commands[ids, :2].norm(dim=-1) * cfg.episode_length_s
+            # the distance asked for is over the time the episode was allotted: the first episodes after a
+            # (re)start begin at a random step (staggered time-outs), so they are shorter than episode_length_s
+            allotted_s = (cfg.max_episode_steps - self.episode_start[ids]).float() * self.dt    # [n]
+            cmd_dist = self.commands[ids, :2].norm(dim=-1) * allotted_s
             self.levels[ids] = update_levels(self.levels[ids], dist, cmd_dist, self.terrain.tile_size,
                                              self.terrain.tile_origins.shape[0], generator=g)
         origin = self._tile_origins[self.levels[ids], self.cols[ids]]                      # [n, 3]
@@ -308,6 +312,7 @@ class QuadrupedEnv(EnvBase):
             self.episode_step[ids] = torch.randint(0, cfg.max_episode_steps, (n,), generator=g).to(dev)
         else:
             self.episode_step[ids] = 0
+        self.episode_start[ids] = self.episode_step[ids]
         self.start_xy[ids] = xy
         self.prev_foot[ids] = self.sim.site_pos()[ids][:, self.index.foot_sites]
         self.prev_calf[ids] = False

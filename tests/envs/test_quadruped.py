@@ -226,3 +226,21 @@ def test_reward_term_means_add_up_to_the_reward() -> None:
     assert set(terms) == set(env.reward_term_names)
     assert abs(sum(terms.values()) - float(torch.stack(rewards).mean())) < 1e-6
     assert all(math.isnan(v) for v in env.pop_reward_terms().values())   # reset by the call
+
+
+def test_curriculum_asks_for_the_distance_of_the_time_an_episode_was_allotted() -> None:
+    """The first episodes begin at a random step (staggered time-outs): a robot that walked its command over the
+    shorter episode it was given keeps its level; one that walked as little over a full episode is demoted."""
+    env = small_env(4)
+    env.reset()
+    steps = env.cfg.max_episode_steps
+    one_second = round(1.0 / env.dt)
+    env.levels[:] = 1
+    env.episode_start[:] = torch.tensor([0, steps - one_second, 0, steps - one_second])
+    env.commands[:] = torch.tensor([1.0, 0.0, 0.0])                       # 1 m/s forward
+    walked = torch.tensor([[1.0, 0.0], [1.0, 0.0], [0.2, 0.0], [0.2, 0.0]])
+    env.start_xy[:] = env.sim.qpos()[:, :2] - walked                       # 1 m, 1 m, 0.2 m, 0.2 m from the start
+    env._reset_robots(torch.arange(4))
+    # asked 20 m -> 1 m < 10 demoted; asked 1 m -> 1 m >= 0.5 kept; 0.2 m < 0.5 demoted either way
+    assert env.levels.tolist() == [0, 1, 0, 0]
+    assert (env.episode_start == 0).all()                                  # later episodes get the whole time
