@@ -9,23 +9,32 @@ import argparse
 from pathlib import Path
 
 from dwqpp.training.checkpoint import load_policy_state
-from dwqpp.training.export import check_onnx, export
+from dwqpp.training.export import check_onnx, export, recorded_inputs
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("checkpoint", type=Path)
     p.add_argument("--out-dir", type=Path, default=Path("export"))
-    p.add_argument("--tolerance", type=float, default=1e-5, help="max |ONNX - PyTorch| action difference")
+    p.add_argument("--tolerance", type=float, default=1e-5,
+                   help="max |ONNX - PyTorch| action difference on inputs recorded from the policy")
+    p.add_argument("--check-robots", type=int, default=8,
+                   help="robots whose observations (4 s on 10 cm stairs, every 20 steps) check the ONNX file")
     args = p.parse_args()
     if not args.checkpoint.exists():
         raise SystemExit(f"checkpoint {args.checkpoint} does not exist")
+    if not (1 <= args.check_robots <= 4096):
+        raise SystemExit(f"--check-robots must be in [1, 4096], got {args.check_robots}")
     state, cfg = load_policy_state(args.checkpoint)
     paths = export(cfg, state, args.out_dir)
-    err = check_onnx(cfg, state, paths["onnx"])
+    recorded = recorded_inputs(cfg, state, num_robots=args.check_robots)
+    err = check_onnx(cfg, state, paths["onnx"], inputs=recorded)
+    err_random = check_onnx(cfg, state, paths["onnx"])
     for k, v in paths.items():
         print(f"{k:>12}: {v}")
-    print(f"ONNX vs PyTorch max |action difference| = {err:.2e} (tolerance {args.tolerance:.0e})")
+    print(f"on {recorded[0].shape[0]} inputs recorded from the policy on 10 cm stairs: "
+          f"ONNX vs PyTorch max |action difference| = {err:.2e} (tolerance {args.tolerance:.0e})")
+    print(f"on 8 standard-normal inputs (off the robot's distribution, actions up to 10-25): {err_random:.2e}")
     if err > args.tolerance:
         raise SystemExit("ONNX export does not reproduce PyTorch within tolerance")
 

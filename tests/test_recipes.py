@@ -124,6 +124,21 @@ def test_export_onnx_reproduces_pytorch(tiny_checkpoint: Path, tmp_path: Path) -
                     torch.ones(2, 80, dtype=torch.bool)).shape == (2, 12)
 
 
+def test_recorded_inputs_are_the_policys_own(tiny_checkpoint: Path) -> None:
+    """The ONNX check's inputs are what the checkpoint's policy read on the stairs: the deployed path's actions."""
+    from dwqpp.training.checkpoint import load_policy_state
+    from dwqpp.training.export import deployed_policy, recorded_inputs
+
+    state, cfg = load_policy_state(tiny_checkpoint)
+    inputs, actions = recorded_inputs(cfg, state, num_robots=2, seconds=0.4, every=5, return_actions=True)
+    assert [x.shape[0] for x in inputs] == [8] * 4 and actions.shape == (8, 12)       # 2 robots x 4 samples
+    assert inputs[3].dtype == torch.bool and all(torch.isfinite(x).all() for x in inputs[:3])
+    with torch.no_grad():
+        torch.testing.assert_close(deployed_policy(cfg, state)(*inputs), actions, atol=1e-5, rtol=1e-5)
+    res = run("export.py", str(tiny_checkpoint), "--check-robots", "0")
+    assert res.returncode != 0 and "--check-robots must be in [1, 4096], got 0" in res.stderr
+
+
 def test_play_writes_a_rerun_recording(tiny_checkpoint: Path, tmp_path: Path) -> None:
     rrd = tmp_path / "play.rrd"
     res = run("play.py", str(tiny_checkpoint), "--terrain", "linear_stairs", "--seconds", "0.5", "--num-robots", "2",
