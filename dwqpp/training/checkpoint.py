@@ -44,8 +44,6 @@ def save_checkpoint(path: Path, trainer: Trainer) -> None:
         "optimizer": trainer.optim.state_dict(),
         "reward_curriculum": trainer.curriculum.state_dict(),
         "terrain_levels": trainer.base_env.levels.clone(),
-        "running_return": trainer.running_return.clone(),
-        "running_length": trainer.running_length.clone(),
         "generators": {k: g.get_state() for k, g in _generators(trainer).items()},
         "config": dataclasses.asdict(trainer.cfg),     # readable copy
         "config_obj": trainer.cfg,                       # the frozen dataclass itself (pickled)
@@ -76,8 +74,9 @@ def load_checkpoint(path: Path, trainer: Trainer) -> None:
     levels = state["terrain_levels"]
     if levels.shape == trainer.base_env.levels.shape:
         trainer.base_env.levels.copy_(levels)
-    trainer.running_return.copy_(state["running_return"])
-    trainer.running_length.copy_(state["running_length"])
+    # The running episode return and length are not restored: the resumed env starts every robot's episode afresh,
+    # and counting on from the saved ones gave episodes of up to 1,300 steps (the limit is 1,000) right after each
+    # restart, in the logged lengths and in the returns AdaBoot reads (Eq. 7). Older checkpoints still hold them.
     gens = _generators(trainer)
     for k, s in state["generators"].items():
         if k in gens:

@@ -65,3 +65,27 @@ def test_resume_drops_the_rows_written_after_the_checkpoint(tmp_path) -> None:
     Trainer._upgrade_metrics_csv(fake)                       # nothing past the checkpoint: the file is left alone
     assert [r["iteration"] for r in csv.DictReader(path.open())] == ["1", "2"]
 
+
+
+def test_resume_starts_the_episode_statistics_afresh(tmp_path) -> None:
+    """The resumed env restarts every episode, so the running return / length must not continue the saved ones."""
+    import dataclasses
+
+    import torch
+
+    from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
+    from dwqpp.training.config import smoke_preset
+    from dwqpp.training.trainer import Trainer
+
+    base = smoke_preset()
+    cfg = dataclasses.replace(base, env=dataclasses.replace(base.env, num_envs=8, nthread=1), torch_threads=1,
+                              out_dir=str(tmp_path / "run"))
+    trainer = Trainer(cfg)
+    trainer.running_length.fill_(900.0)                       # robots 900 steps into episodes that the resume ends
+    trainer.running_return.fill_(3.0)
+    trainer.iteration = 7
+    save_checkpoint(tmp_path / "checkpoint.pt", trainer)
+    resumed = Trainer(cfg)
+    load_checkpoint(tmp_path / "checkpoint.pt", resumed)
+    assert resumed.iteration == 7
+    assert torch.equal(resumed.running_length, torch.zeros(8)) and torch.equal(resumed.running_return, torch.zeros(8))
