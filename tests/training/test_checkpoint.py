@@ -66,7 +66,6 @@ def test_resume_drops_the_rows_written_after_the_checkpoint(tmp_path) -> None:
     assert [r["iteration"] for r in csv.DictReader(path.open())] == ["1", "2"]
 
 
-
 def test_resume_starts_the_episode_statistics_afresh(tmp_path) -> None:
     """The resumed env restarts every episode, so the running return / length must not continue the saved ones."""
     import dataclasses
