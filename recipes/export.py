@@ -29,12 +29,14 @@ def main() -> None:
     paths = export(cfg, state, args.out_dir)
     recorded = recorded_inputs(cfg, state, num_robots=args.check_robots)
     err = check_onnx(cfg, state, paths["onnx"], inputs=recorded)
-    err_random = check_onnx(cfg, state, paths["onnx"])
+    random_batch = 8
+    err_random = check_onnx(cfg, state, paths["onnx"], batch=random_batch)
     for k, v in paths.items():
         print(f"{k:>12}: {v}")
     print(f"on {recorded[0].shape[0]} inputs recorded from the policy on 10 cm stairs: "
           f"ONNX vs PyTorch max |action difference| = {err:.2e} (tolerance {args.tolerance:.0e})")
-    print(f"on 8 standard-normal inputs (off the robot's distribution, actions up to 10-25): {err_random:.2e}")
+    print(f"on {random_batch} standard-normal inputs (off the robot's distribution, actions up to 10-25): "
+          f"{err_random:.2e}")
     if err > args.tolerance:
         raise SystemExit("ONNX export does not reproduce PyTorch within tolerance")
 
