@@ -25,7 +25,7 @@ from dwqpp.evaluation import scenarios as S
 from dwqpp.evaluation.latent_report import analyze_latents
 from dwqpp.evaluation.report import markdown, plot_success_vs_rise, write_json
 from dwqpp.evaluation.runner import checkpoint_policy, run_scenario
-from dwqpp.training.checkpoint import load_policy_state
+from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, load_policy_state, policy_weights
 
 SETS = {
     "locomotion": lambda: [S.flat(), S.rough()],
@@ -50,29 +50,37 @@ def main() -> None:
     p.add_argument("--torch-threads", type=int, default=1)
     p.add_argument("--out-dir", type=Path, default=Path("eval"))
     p.add_argument("--latent", action="store_true", help="also the latent analysis (PaCMAP, correlation, modulation)")
+    p.add_argument("--weights", choices=WEIGHTS, default="auto", help=WEIGHTS_HELP)
     a = p.parse_args()
     if not 1 <= a.robots <= 4096:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
     names = a.names or [c.parent.name or c.stem for c in a.checkpoints]
     if len(names) != len(a.checkpoints):
         raise SystemExit(f"--names needs one name per checkpoint ({len(a.checkpoints)}), got {len(names)}")
+    missing = [str(c) for c in a.checkpoints if not c.exists()]
+    if missing:
+        raise SystemExit(f"checkpoints do not exist: {missing}")
+    try:
+        weights = {n: policy_weights(c, a.weights) for n, c in zip(names, a.checkpoints, strict=True)}
+    except ValueError as e:                       # --weights ema on a checkpoint without an average
+        raise SystemExit(str(e)) from None
     torch.set_num_threads(a.torch_threads)
     a.out_dir.mkdir(parents=True, exist_ok=True)
     sets = {s: SETS[s]() for s in a.sets}
-    results = {"robots": a.robots, "seed": a.seed, "checkpoints": {}, "sets": {k: [sc.name for sc in v]
-                                                                               for k, v in sets.items()}}
+    results = {"robots": a.robots, "seed": a.seed, "checkpoints": {}, "weights": weights,
+               "sets": {k: [sc.name for sc in v] for k, v in sets.items()}}
     jobs = [(n, c, sc) for n, c in zip(names, a.checkpoints, strict=True) for v in sets.values() for sc in v]
     cache: dict[str, tuple] = {}
     for name, ckpt, sc in tqdm(jobs, desc="evaluate"):
         if name not in cache:
-            state, cfg = load_policy_state(ckpt)
+            state, cfg = load_policy_state(ckpt, a.weights)
             cache[name] = (cfg, checkpoint_policy(cfg, state))
         cfg, policy = cache[name]
         res = run_scenario(cfg, policy, sc, num_robots=a.robots, seed=a.seed)
         results["checkpoints"].setdefault(name, {})[sc.name] = res["summary"]
     if a.latent:
         for name, ckpt in zip(names, a.checkpoints, strict=True):
-            state, cfg = load_policy_state(ckpt)
+            state, cfg = load_policy_state(ckpt, a.weights)
             sub = a.out_dir / f"latent_{name}"
             sub.mkdir(exist_ok=True)
             results.setdefault("latent", {})[name] = analyze_latents(cfg, state, robots=min(a.robots, 64),

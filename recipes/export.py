@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from dwqpp.training.checkpoint import load_policy_state
+from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, load_policy_state, policy_weights
 from dwqpp.training.export import check_onnx, export, recorded_inputs
 
 
@@ -20,12 +20,17 @@ def main() -> None:
                    help="max |ONNX - PyTorch| action difference on inputs recorded from the policy")
     p.add_argument("--check-robots", type=int, default=8,
                    help="robots whose observations (4 s on 10 cm stairs, every 20 steps) check the ONNX file")
+    p.add_argument("--weights", choices=WEIGHTS, default="auto", help=WEIGHTS_HELP)
     args = p.parse_args()
     if not args.checkpoint.exists():
         raise SystemExit(f"checkpoint {args.checkpoint} does not exist")
     if not (1 <= args.check_robots <= 4096):
         raise SystemExit(f"--check-robots must be in [1, 4096], got {args.check_robots}")
-    state, cfg = load_policy_state(args.checkpoint)
+    try:
+        state, cfg = load_policy_state(args.checkpoint, args.weights)
+    except ValueError as e:                       # --weights ema on a checkpoint without an average
+        raise SystemExit(str(e)) from None
+    print(f"weights: {policy_weights(args.checkpoint, args.weights)}")
     paths = export(cfg, state, args.out_dir)
     recorded = recorded_inputs(cfg, state, num_robots=args.check_robots)
     err = check_onnx(cfg, state, paths["onnx"], inputs=recorded)

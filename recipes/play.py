@@ -23,7 +23,7 @@ from dwqpp.envs.rotations import quat_to_matrix
 from dwqpp.envs.terrain import single_tile_terrain, terrain_mesh
 from dwqpp.envs.terrain_tiles import KINDS, TileParams
 from dwqpp.training.build import make_agent, make_env
-from dwqpp.training.checkpoint import load_policy_state
+from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, load_policy_state
 from dwqpp.transforms.base import set_evaluation
 
 
@@ -41,12 +41,16 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", type=Path, default=Path("play.rrd"))
     p.add_argument("--spawn", action="store_true", help="open the rerun viewer as well")
+    p.add_argument("--weights", choices=WEIGHTS, default="auto", help=WEIGHTS_HELP)
     a = p.parse_args()
     if not 0.0 <= a.difficulty <= 1.0:
         raise SystemExit(f"--difficulty must be in [0, 1], got {a.difficulty}")
     if not 1 <= a.num_robots <= 256:
         raise SystemExit(f"--num-robots must be in [1, 256], got {a.num_robots}")
-    state, cfg = load_policy_state(a.checkpoint)
+    try:
+        state, cfg = load_policy_state(a.checkpoint, a.weights)
+    except (ValueError, FileNotFoundError) as e:  # no such file; --weights ema on a checkpoint without an average
+        raise SystemExit(str(e)) from None
     cmd = CommandCfg(lin_vel_x=(a.vx, a.vx), lin_vel_y=(a.vy, a.vy), yaw_rate=(a.yaw, a.yaw), min_norm=0.0,
                      resample_s=1e6)
     env_cfg = dataclasses.replace(cfg.env, num_envs=a.num_robots, commands=cmd, curriculum=False,

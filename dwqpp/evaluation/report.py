@@ -27,6 +27,8 @@ def markdown(results: dict, command: str) -> str:
              "(flat, rough, discrete): no fall. Falls: trunk or head touched the terrain, or the body tilted past "
              "1 rad. Distance: from the spawn point at the end or at the fall. Calf collisions: contact onsets of "
              "the 4 calves. Tracking error: mean ||v_cmd - v||_xy while alive. Bold: best per column.", ""]
+    if "weights" in results:
+        lines += ["Weights: " + "; ".join(f"{n}: {w}" for n, w in results["weights"].items()) + ".", ""]
     names = list(results["checkpoints"])
     sets = results["sets"]
     for set_name, scenarios in sets.items():

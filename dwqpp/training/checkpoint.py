@@ -31,7 +31,9 @@ def _generators(trainer: Trainer) -> dict[str, torch.Generator]:
 def save_checkpoint(path: Path, trainer: Trainer) -> None:
     """Write the run's state to ``path``; raise (keeping the previous file) if a parameter is non-finite."""
     model = trainer.loss.state_dict()
-    bad = [k for k, v in model.items() if torch.is_tensor(v) and v.is_floating_point() and not torch.isfinite(v).all()]
+    ema = trainer.average.state_dict() if trainer.average is not None else None
+    bad = [k for v_ in (model, ema or {}) for k, v in v_.items()
+           if torch.is_tensor(v) and v.is_floating_point() and not torch.isfinite(v).all()]
     if bad:
         raise RuntimeError(f"refusing to checkpoint non-finite tensors: {bad[:5]}")
     state = {
@@ -41,6 +43,7 @@ def save_checkpoint(path: Path, trainer: Trainer) -> None:
         "wall_s": trainer.wall,
         "lr": trainer.lr,
         "model": model,
+        **({"model_ema": ema, "ema_decay": trainer.average.decay} if ema is not None else {}),
         "optimizer": trainer.optim.state_dict(),
         "reward_curriculum": trainer.curriculum.state_dict(),
         "terrain_levels": trainer.base_env.levels.clone(),
@@ -66,6 +69,8 @@ def load_checkpoint(path: Path, trainer: Trainer) -> None:
     if state.get("format") != FORMAT_VERSION:
         raise ValueError(f"{path}: checkpoint format {state.get('format')} != {FORMAT_VERSION}")
     trainer.loss.load_state_dict(state["model"])
+    if trainer.average is not None:      # an average turned on at this resume starts at the checkpoint's weights
+        trainer.average.load_state_dict(state.get("model_ema", state["model"]))
     trainer.optim.load_state_dict(state["optimizer"])
     trainer.lr = state["lr"]
     for group in trainer.optim.param_groups:
@@ -90,13 +95,38 @@ def load_checkpoint(path: Path, trainer: Trainer) -> None:
     trainer.wall = state["wall_s"]
 
 
-def load_policy_state(path: str | Path) -> tuple[dict, TrainCfg]:
-    """(model state_dict, training config) of a checkpoint, for play / export / evaluation."""
+WEIGHTS = ("auto", "raw", "ema")
+WEIGHTS_HELP = ("which weights: the PPO iterate (raw), the moving average of the weights (ema; runs trained with "
+                "--ppo.ema-decay > 0), or the average where the checkpoint has one, else the iterate (auto)")
+
+
+def load_policy_state(path: str | Path, weights: str = "auto") -> tuple[dict, TrainCfg]:
+    """(model state_dict, training config) of a checkpoint, for play / export / evaluation.
+
+    ``weights``: ``"raw"`` the PPO iterate, ``"ema"`` the moving average of the weights (``ppo.ema_decay``; an error
+    if the run kept none), ``"auto"`` the average where there is one, else the iterate.
+    """
+    model, cfg, _ = _read_policy(path, weights)
+    return model, cfg
+
+
+def policy_weights(path: str | Path, weights: str = "auto") -> str:
+    """Which weights :func:`load_policy_state` reads: ``"raw"`` or ``"ema (decay D)"``, for reports."""
+    return _read_policy(path, weights)[2]
+
+
+def _read_policy(path: str | Path, weights: str) -> tuple[dict, TrainCfg, str]:
     path = Path(path)
+    if weights not in WEIGHTS:
+        raise ValueError(f"weights must be one of {WEIGHTS}, got {weights!r}")
     if not path.exists():
         raise FileNotFoundError(f"checkpoint {path} does not exist")
     state = torch.load(path, map_location="cpu", weights_only=False)
-    return state["model"], _upgrade_config(state["config_obj"])
+    if weights == "ema" and "model_ema" not in state:
+        raise ValueError(f"{path} holds no weight average (trained with ppo.ema_decay = 0); use weights 'raw'")
+    if weights != "raw" and "model_ema" in state:
+        return state["model_ema"], _upgrade_config(state["config_obj"]), f"ema (decay {state['ema_decay']})"
+    return state["model"], _upgrade_config(state["config_obj"]), "raw"
 
 
 OLD_BOX_WINDOW = (1.5, 0.75)   # BoxSlotCfg (window, refresh) default before session 4

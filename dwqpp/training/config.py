@@ -40,6 +40,8 @@ class PPOCfg:
     gamma: float = 0.99
     lmbda: float = 0.95              # GAE lambda
     max_grad_norm: float = 1.0
+    ema_decay: float = 0.0           # weight average for evaluate/export/play: 0 off, 0.99 = mean age 99 iterations
+                                     # (training/averaging.py; PPO's own iterates are left as they are)
 
     def __post_init__(self) -> None:
         for name in ("steps_per_env", "epochs", "minibatches", "chunk"):
@@ -55,6 +57,8 @@ class PPOCfg:
             raise ValueError(f"gamma must be in (0, 1] and lmbda in [0, 1], got {self.gamma}, {self.lmbda}")
         if self.max_grad_norm <= 0:
             raise ValueError(f"max_grad_norm must be > 0, got {self.max_grad_norm}")
+        if not (0.0 <= self.ema_decay < 1.0):
+            raise ValueError(f"ema_decay must be in [0, 1) (0 = off), got {self.ema_decay}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -99,6 +103,8 @@ class TrainCfg:
     seed: int = 0
     out_dir: str = "runs/dreamwaqpp"
     checkpoint_every: int = 25       # iterations between checkpoints (the last one is always written)
+    keep_every: int = 0              # keep checkpoint_it{iteration:05d}.pt every this many iterations; 0 = none
+                                     # (the checkpoints of one run, to measure their spread)
     resume: bool = False             # continue from out_dir/checkpoint.pt
     torch_threads: int = 0           # torch intra-op threads (0 = torch's default, one per core): the PPO update and
                                      # the env's tensor glue; physics uses MuJoCo's own threads between them
@@ -112,6 +118,8 @@ class TrainCfg:
             raise ValueError(f"iterations must be >= 1, got {self.iterations}")
         if self.checkpoint_every < 1:
             raise ValueError(f"checkpoint_every must be >= 1, got {self.checkpoint_every}")
+        if self.keep_every < 0:
+            raise ValueError(f"keep_every must be >= 0 (0 = none), got {self.keep_every}")
         if not (0 <= self.torch_threads <= 256):
             raise ValueError(f"torch_threads must be in [0, 256] (0 = torch's default), got {self.torch_threads}")
         if not (0.0 <= self.latent_noise <= 1.0):

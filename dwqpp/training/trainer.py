@@ -3,13 +3,15 @@
 A run lives in ``cfg.out_dir``: ``checkpoint.pt`` (written atomically every ``checkpoint_every`` iterations and at
 the end), ``metrics.csv`` (one row per iteration), TorchRL CSV and TensorBoard logs. ``resume=True`` restores the
 iteration, the networks, the optimizer and its learning rate, beta, p_boot, the reward and terrain curricula and the
-random generators, so the schedules continue where they stopped.
+random generators, so the schedules continue where they stopped. With ``ppo.ema_decay > 0`` the checkpoint also holds
+an average of the weights (``model_ema``, training/averaging.py) that evaluation, export and play read by default.
 """
 
 from __future__ import annotations
 
 import csv
 import math
+import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -23,6 +25,7 @@ from tqdm import tqdm
 from dwqpp.envs import layout
 from dwqpp.objectives.dreamwaqpp_loss import sum_losses
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
+from dwqpp.training.averaging import WeightAverage
 from dwqpp.training.build import make_agent, make_env
 from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
 from dwqpp.training.collect import make_collector, sync_collector
@@ -53,6 +56,7 @@ class Trainer:
         self.optim = torch.optim.Adam(self.params, lr=cfg.ppo.lr)
         self._undo = _StepUndo(self.params, self.optim)                     # trust-region guard (ppo.max_kl)
         self.lr = cfg.ppo.lr
+        self.average = WeightAverage(self.loss, cfg.ppo.ema_decay) if cfg.ppo.ema_decay > 0 else None
         self.curriculum = RewardCurriculum(cfg.reward_curriculum)
         self.iteration = 0
         self.frames = 0
@@ -85,6 +89,8 @@ class Trainer:
                 if self.iteration >= cfg.iterations:
                     break
                 row = self._update(batch)
+                if self.average is not None:
+                    self.average.update()                                     # after any undone step
                 sync_collector(collector, self.agent.rollout_policy, self.curriculum.weights())  # Ray workers only
                 self.iteration += 1
                 self.frames += batch.numel()
@@ -102,8 +108,11 @@ class Trainer:
                     on_iteration(row)
                 done = self.iteration >= cfg.iterations
                 out_of_time = cfg.max_minutes > 0 and self.wall > 60 * cfg.max_minutes
-                if done or out_of_time or self.iteration % cfg.checkpoint_every == 0:
+                keep = cfg.keep_every > 0 and self.iteration % cfg.keep_every == 0
+                if done or out_of_time or keep or self.iteration % cfg.checkpoint_every == 0:
                     save_checkpoint(self.out / "checkpoint.pt", self)
+                if keep:
+                    shutil.copyfile(self.out / "checkpoint.pt", self.out / f"checkpoint_it{self.iteration:05d}.pt")
                 if done or out_of_time:
                     break
         finally:

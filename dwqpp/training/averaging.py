@@ -1,0 +1,65 @@
+"""Exponential moving average of the trained weights (Polyak averaging), kept beside the PPO iterates.
+
+Not in the paper. On this project's CPU budget the policy of one run swings between checkpoints: the 10 cm stair
+success of session 7's branch read 19.5, 7.0, 7.8, 27.3, 22.7, 35.9 and 63.3 % over its last 545 iterations
+(``benchmarks/eval_spread_steps``), and uniform averages of those checkpoints' weights read 44.9-56.2 %
+(README "Training status"). The average is only read (evaluation, export, play); PPO keeps stepping the raw
+weights, so turning it on does not change the training trajectory.
+
+After every iteration, for each trained parameter theta (Polyak & Juditsky 1992):
+
+    avg <- decay * avg + (1 - decay) * theta
+
+so the mean age of the average is decay / (1 - decay) iterations (0.99: 99 iterations, about 9 minutes of the CPU
+preset). The average starts at the weights of the iteration where it was turned on.
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import Tensor, nn
+
+
+def polyak_(avg: list[Tensor], new: list[Tensor], decay: float) -> None:
+    """In place: ``avg[i] <- decay * avg[i] + (1 - decay) * new[i]`` for every pair (shapes as the parameters)."""
+    if not (0.0 <= decay < 1.0):
+        raise ValueError(f"decay must be in [0, 1), got {decay}")
+    if len(avg) != len(new):
+        raise ValueError(f"avg has {len(avg)} tensors, new has {len(new)}")
+    torch._foreach_lerp_(avg, new, 1.0 - decay)
+
+
+class WeightAverage:
+    """The average of ``module``'s trainable parameters, addressed by their ``state_dict`` keys.
+
+    ``state_dict()`` gives the module's full state with the trainable entries replaced by their averages (loads
+    into the same module); ``load_state_dict`` restores the averages from such a state.
+    """
+
+    def __init__(self, module: nn.Module, decay: float) -> None:
+        if not (0.0 < decay < 1.0):
+            raise ValueError(f"decay must be in (0, 1), got {decay}")
+        self.module, self.decay = module, decay
+        live = module.state_dict(keep_vars=True)
+        self.keys = [k for k, v in live.items() if isinstance(v, nn.Parameter) and v.requires_grad]
+        if not self.keys:
+            raise ValueError("module has no trainable parameters to average")
+        self._live = [live[k] for k in self.keys]
+        self.avg = [p.detach().clone() for p in self._live]
+
+    @torch.no_grad()
+    def update(self) -> None:
+        polyak_(self.avg, [p.detach() for p in self._live], self.decay)
+
+    def state_dict(self) -> dict[str, Tensor]:
+        state = self.module.state_dict()
+        for k, a in zip(self.keys, self.avg, strict=True):
+            state[k] = a.clone()
+        return state
+
+    def load_state_dict(self, state: dict[str, Tensor]) -> None:
+        missing = [k for k in self.keys if k not in state]
+        if missing:
+            raise KeyError(f"averaged state lacks {len(missing)} parameters, e.g. {missing[:3]}")
+        for k, a in zip(self.keys, self.avg, strict=True):
+            a.copy_(state[k])

@@ -1,0 +1,131 @@
+"""The moving average of the weights (``ppo.ema_decay``, training/averaging.py).
+
+(a) ``polyak_``: closed form under a constant target, hand-computed steps, range checks.
+(b) ``WeightAverage`` averages trainable parameters only and loads back into its module.
+(c) In the trainer: the average leaves the PPO trajectory bit for bit as it is, is saved, read back by
+    ``load_policy_state`` (auto / raw / ema), restored on resume, and started at the checkpoint's weights when it is
+    turned on at a resume; ``keep_every`` keeps numbered copies.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import pytest
+import torch
+from torch import nn
+
+from dwqpp.training.averaging import WeightAverage, polyak_
+from dwqpp.training.checkpoint import load_policy_state, policy_weights
+from dwqpp.training.config import PPOCfg, TrainCfg, smoke_preset
+from dwqpp.training.trainer import Trainer
+
+
+@pytest.mark.parametrize("seed", range(5))
+@pytest.mark.parametrize("decay", [0.0, 0.5, 0.9, 0.999])
+def test_polyak_closed_form_under_a_constant_target(seed: int, decay: float) -> None:
+    """avg_n = x + decay^n (avg_0 - x) when every update sees the same x."""
+    g = torch.Generator().manual_seed(seed)
+    a0, x = torch.randn(7, 3, generator=g), torch.randn(7, 3, generator=g)
+    avg = [a0.clone()]
+    for _ in range(10):
+        polyak_(avg, [x], decay)
+    torch.testing.assert_close(avg[0], x + decay ** 10 * (a0 - x), rtol=1e-5, atol=1e-6)
+
+
+def test_polyak_hand_computed() -> None:
+    avg = [torch.tensor([0.0, 4.0])]
+    polyak_(avg, [torch.tensor([1.0, 0.0])], 0.75)           # 0.75 * [0, 4] + 0.25 * [1, 0] = [0.25, 3]
+    torch.testing.assert_close(avg[0], torch.tensor([0.25, 3.0]))
+    polyak_(avg, [torch.tensor([2.25, 3.0])], 0.75)          # 0.75 * [0.25, 3] + 0.25 * [2.25, 3] = [0.75, 3]
+    torch.testing.assert_close(avg[0], torch.tensor([0.75, 3.0]))
+
+
+def test_polyak_and_config_refuse_bad_decays() -> None:
+    with pytest.raises(ValueError, match="decay"):
+        polyak_([torch.zeros(1)], [torch.zeros(1)], 1.0)
+    with pytest.raises(ValueError, match="new has 2"):
+        polyak_([torch.zeros(1)], [torch.zeros(1), torch.zeros(1)], 0.5)
+    with pytest.raises(ValueError, match="ema_decay"):
+        PPOCfg(ema_decay=1.0)
+    with pytest.raises(ValueError, match="ema_decay"):
+        PPOCfg(ema_decay=-0.1)
+    with pytest.raises(ValueError, match="keep_every"):
+        TrainCfg(keep_every=-1)
+    with pytest.raises(ValueError, match="decay"):
+        WeightAverage(nn.Linear(2, 2), 0.0)
+
+
+def test_weight_average_covers_trainable_parameters_only() -> None:
+    torch.manual_seed(0)
+    net = nn.Sequential(nn.Linear(3, 4), nn.BatchNorm1d(4), nn.Linear(4, 2))
+    net[2].bias.requires_grad_(False)
+    avg = WeightAverage(net, 0.5)
+    assert "2.bias" not in avg.keys and "1.running_mean" not in avg.keys and "0.weight" in avg.keys
+    w0 = net[0].weight.detach().clone()
+    with torch.no_grad():
+        net[0].weight.add_(2.0)
+    avg.update()
+    state = avg.state_dict()
+    torch.testing.assert_close(state["0.weight"], w0 + 1.0)                 # halfway to the new weights
+    assert torch.equal(state["1.running_mean"], net[1].running_mean)         # buffers: the module's own
+    other = WeightAverage(net, 0.5)
+    other.load_state_dict(state)
+    torch.testing.assert_close(other.avg[0], w0 + 1.0)
+    copy = nn.Sequential(nn.Linear(3, 4), nn.BatchNorm1d(4), nn.Linear(4, 2))
+    copy.load_state_dict(state)                                              # a loadable state of the module
+    with pytest.raises(KeyError, match="lacks"):
+        other.load_state_dict({})
+
+
+def tiny_cfg(out: Path, **ppo) -> TrainCfg:
+    base = smoke_preset()
+    return dataclasses.replace(base, env=dataclasses.replace(base.env, num_envs=8, nthread=1), torch_threads=1,
+                               out_dir=str(out), iterations=2, checkpoint_every=2,
+                               ppo=dataclasses.replace(base.ppo, steps_per_env=8, minibatches=2, epochs=1, **ppo))
+
+
+def test_trainer_average_is_saved_read_back_and_resumed(tmp_path: Path) -> None:
+    plain = Trainer(tiny_cfg(tmp_path / "plain"))
+    plain.run()
+    cfg = tiny_cfg(tmp_path / "ema", ema_decay=0.5)
+    trainer = Trainer(cfg)
+    initial = [a.clone() for a in trainer.average.avg]
+    trainer.run()
+    # PPO steps the raw weights exactly as without the average
+    for k, v in plain.loss.state_dict().items():
+        if torch.is_tensor(v):
+            assert torch.equal(v, trainer.loss.state_dict()[k]), k
+    # avg_2 = 0.25 * theta_0 + 0.25 * theta_1 + 0.5 * theta_2: between the start and the end, equal to neither
+    raw = trainer.loss.state_dict()
+    ema = trainer.average.state_dict()
+    k0 = trainer.average.keys[0]
+    assert not torch.equal(ema[k0], raw[k0]) and not torch.equal(ema[k0], initial[0])
+    assert all(torch.isfinite(ema[k]).all() for k in trainer.average.keys)
+
+    ckpt = tmp_path / "ema" / "checkpoint.pt"
+    auto, _ = load_policy_state(ckpt)
+    assert torch.equal(auto[k0], ema[k0]) and policy_weights(ckpt) == "ema (decay 0.5)"
+    iterate, _ = load_policy_state(ckpt, "raw")
+    assert torch.equal(iterate[k0], raw[k0]) and policy_weights(ckpt, "raw") == "raw"
+    plain_ckpt = tmp_path / "plain" / "checkpoint.pt"
+    assert policy_weights(plain_ckpt) == "raw"
+    with pytest.raises(ValueError, match="no weight average"):
+        load_policy_state(plain_ckpt, "ema")
+    with pytest.raises(ValueError, match="weights must be"):
+        load_policy_state(ckpt, "mean")
+
+    resumed = Trainer(dataclasses.replace(cfg, resume=True))
+    for a, b in zip(resumed.average.avg, trainer.average.avg, strict=True):
+        assert torch.equal(a, b)
+    # turned on at a resume of a run that had none: it starts at the checkpoint's weights
+    late = Trainer(dataclasses.replace(cfg, out_dir=str(tmp_path / "plain"), resume=True))
+    torch.testing.assert_close(late.average.state_dict()[k0], plain.loss.state_dict()[k0], rtol=0, atol=0)
+
+
+def test_keep_every_keeps_numbered_copies(tmp_path: Path) -> None:
+    cfg = dataclasses.replace(tiny_cfg(tmp_path / "keep"), iterations=3, checkpoint_every=25, keep_every=2)
+    Trainer(cfg).run()
+    assert sorted(p.name for p in (tmp_path / "keep").glob("checkpoint*.pt")) == [
+        "checkpoint.prev.pt", "checkpoint.pt", "checkpoint_it00002.pt"]
