@@ -153,6 +153,22 @@ def test_evaluate_writes_report(tiny_checkpoint: Path, tmp_path: Path) -> None:
     assert res.returncode == 0, res.stderr[-3000:]
     report = (tmp_path / "report.md").read_text()
     assert "| a |" in report and "| b |" in report and (tmp_path / "results.json").exists()
+    assert "Weights: a: raw; b: raw." in report                       # the tiny run kept no moving average
+    res = run("evaluate.py", str(tiny_checkpoint), "--weights", "ema", "--out-dir", str(tmp_path / "no"))
+    assert res.returncode != 0 and "holds no weight average" in res.stderr and not (tmp_path / "no").exists()
+
+
+def test_average_writes_a_loadable_checkpoint(tiny_checkpoint: Path, tmp_path: Path) -> None:
+    from dwqpp.training.checkpoint import load_policy_state
+
+    out = tmp_path / "mean.pt"
+    res = run("average.py", str(tiny_checkpoint), str(tiny_checkpoint), "--out", str(out))
+    assert res.returncode == 0, res.stderr[-3000:]
+    mean, _ = load_policy_state(out)
+    raw, _ = load_policy_state(tiny_checkpoint)
+    assert all(torch.equal(mean[k], raw[k]) for k in raw if torch.is_tensor(raw[k]))   # the mean of x and x is x
+    res = run("average.py", str(tiny_checkpoint), str(out), "--out", str(out))
+    assert res.returncode != 0 and "is one of the inputs" in res.stderr
 
 
 def test_bad_input_is_refused_before_any_work(tmp_path: Path) -> None:

@@ -16,6 +16,8 @@ preset). The average starts at the weights of the iteration where it was turned 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import torch
 from torch import Tensor, nn
 
@@ -63,3 +65,30 @@ class WeightAverage:
             raise KeyError(f"averaged state lacks {len(missing)} parameters, e.g. {missing[:3]}")
         for k, a in zip(self.keys, self.avg, strict=True):
             a.copy_(state[k])
+
+
+def average_checkpoints(paths: list[str | Path]) -> dict:
+    """Uniform average of the weights of several checkpoints of one run (post-hoc weight averaging).
+
+    Every floating-point tensor of ``model`` is averaged (those checkpoints' PPO iterates, not their moving
+    averages); everything else (config, optimizer, schedules, ``iteration``) is the last checkpoint's, and a moving
+    average it holds is dropped, so evaluate / export / play read the uniform average. Raises if the checkpoints'
+    parameters differ in names or shapes.
+    """
+    if len(paths) < 2:
+        raise ValueError(f"need at least 2 checkpoints to average, got {len(paths)}")
+    states = [torch.load(p, map_location="cpu", weights_only=False) for p in paths]
+    base = states[-1]
+    model = {}
+    for k, v in base["model"].items():
+        if torch.is_tensor(v) and v.is_floating_point():
+            parts = [s["model"].get(k) for s in states]
+            if any(p is None or p.shape != v.shape for p in parts):
+                raise ValueError(f"{k}: missing or of another shape in one of {[str(p) for p in paths]}")
+            model[k] = torch.stack(parts).mean(0)
+        else:
+            model[k] = v
+    base = {k: v for k, v in base.items() if k not in ("model_ema", "ema_decay")}
+    base["model"] = model
+    base["averaged_from"] = [(str(p), s["iteration"]) for p, s in zip(paths, states, strict=True)]
+    return base

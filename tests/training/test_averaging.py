@@ -16,7 +16,7 @@ import pytest
 import torch
 from torch import nn
 
-from dwqpp.training.averaging import WeightAverage, polyak_
+from dwqpp.training.averaging import WeightAverage, average_checkpoints, polyak_
 from dwqpp.training.checkpoint import load_policy_state, policy_weights
 from dwqpp.training.config import PPOCfg, TrainCfg, smoke_preset
 from dwqpp.training.trainer import Trainer
@@ -129,3 +129,21 @@ def test_keep_every_keeps_numbered_copies(tmp_path: Path) -> None:
     Trainer(cfg).run()
     assert sorted(p.name for p in (tmp_path / "keep").glob("checkpoint*.pt")) == [
         "checkpoint.prev.pt", "checkpoint.pt", "checkpoint_it00002.pt"]
+
+
+def test_average_checkpoints_is_the_mean_of_the_iterates(tmp_path: Path) -> None:
+    cfg = dataclasses.replace(tiny_cfg(tmp_path / "avg", ema_decay=0.5), iterations=2, checkpoint_every=1,
+                              keep_every=1)
+    trainer = Trainer(cfg)
+    trainer.run()
+    paths = [tmp_path / "avg" / f"checkpoint_it{i:05d}.pt" for i in (1, 2)]
+    states = [torch.load(p, weights_only=False) for p in paths]
+    out = average_checkpoints(paths)
+    k = trainer.average.keys[0]
+    torch.testing.assert_close(out["model"][k], (states[0]["model"][k] + states[1]["model"][k]) / 2)
+    assert out["iteration"] == 2 and "model_ema" not in out and [i for _, i in out["averaged_from"]] == [1, 2]
+    torch.save(out, tmp_path / "mean.pt")
+    model, _ = load_policy_state(tmp_path / "mean.pt")                        # auto: no average inside, the mean
+    torch.testing.assert_close(model[k], out["model"][k])
+    with pytest.raises(ValueError, match="at least 2"):
+        average_checkpoints(paths[:1])
