@@ -30,8 +30,9 @@ def main() -> None:
         state, cfg = load_policy_state(args.checkpoint, args.weights)
     except ValueError as e:                       # --weights ema on a checkpoint without an average
         raise SystemExit(str(e)) from None
-    print(f"weights: {policy_weights(args.checkpoint, args.weights)}")
-    paths = export(cfg, state, args.out_dir)
+    weights = policy_weights(args.checkpoint, args.weights)
+    print(f"weights: {weights}")
+    paths = export(cfg, state, args.out_dir, weights=weights)
     recorded = recorded_inputs(cfg, state, num_robots=args.check_robots)
     err = check_onnx(cfg, state, paths["onnx"], inputs=recorded)
     random_batch = 8

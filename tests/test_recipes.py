@@ -117,6 +117,9 @@ def test_export_onnx_reproduces_pytorch(tiny_checkpoint: Path, tmp_path: Path) -
     res = run("export.py", str(tiny_checkpoint), "--out-dir", str(tmp_path), "--tolerance", "1e-5")
     assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
     assert {p.name for p in tmp_path.iterdir()} >= {"policy.pt", "policy.onnx", "contract.json"}
+    import json
+
+    assert json.loads((tmp_path / "contract.json").read_text())["weights"] == "raw"   # which weights it holds
     err = float(res.stdout.split("max |action difference| = ")[1].split()[0])
     assert err < 1e-5
     scripted = torch.jit.load(str(tmp_path / "policy.pt"))

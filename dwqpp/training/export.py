@@ -73,8 +73,13 @@ def contract(cfg: TrainCfg) -> dict:
     }
 
 
-def export(cfg: TrainCfg, model_state: dict, out_dir: Path, sensor_pose: list[float] | None = None) -> dict[str, Path]:
-    """Write policy.pt (TorchScript), policy.onnx and contract.json; returns their paths."""
+def export(cfg: TrainCfg, model_state: dict, out_dir: Path, sensor_pose: list[float] | None = None,
+           weights: str | None = None) -> dict[str, Path]:
+    """Write policy.pt (TorchScript), policy.onnx and contract.json; returns their paths.
+
+    ``weights`` (e.g. ``"raw"``, ``"ema (decay 0.99)"``: :func:`~dwqpp.training.checkpoint.policy_weights`) is
+    written into the contract, so a deployed file says which of a checkpoint's weights it holds.
+    """
     out_dir.mkdir(parents=True, exist_ok=True)
     net = deployed_policy(cfg, model_state)
     inputs = example_inputs(cfg)
@@ -89,6 +94,8 @@ def export(cfg: TrainCfg, model_state: dict, out_dir: Path, sensor_pose: list[fl
     c = contract(cfg)
     if sensor_pose is not None and c["exteroception"] is not None:
         c["exteroception"]["sensor_pose_in_body"] = sensor_pose
+    if weights is not None:
+        c["weights"] = weights
     paths["contract"].write_text(json.dumps(c, indent=2))
     return paths
 
