@@ -71,6 +71,10 @@ def load_checkpoint(path: Path, trainer: Trainer) -> None:
     trainer.loss.load_state_dict(state["model"])
     if trainer.average is not None:      # an average turned on at this resume starts at the checkpoint's weights
         trainer.average.load_state_dict(state.get("model_ema", state["model"]))
+    elif "model_ema" in state:
+        warnings.warn(f"{path} holds a weight average (ppo.ema_decay = {state.get('ema_decay')}) but this run has "
+                      "ppo.ema_decay = 0: the average is dropped and later checkpoints hold the PPO iterate only",
+                      stacklevel=2)
     trainer.optim.load_state_dict(state["optimizer"])
     trainer.lr = state["lr"]
     for group in trainer.optim.param_groups:

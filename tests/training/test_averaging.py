@@ -119,6 +119,8 @@ def test_trainer_average_is_saved_read_back_and_resumed(tmp_path: Path) -> None:
     resumed = Trainer(dataclasses.replace(cfg, resume=True))
     for a, b in zip(resumed.average.avg, trainer.average.avg, strict=True):
         assert torch.equal(a, b)
+    with pytest.warns(UserWarning, match="average is dropped"):       # resumed without --ppo.ema-decay
+        Trainer(dataclasses.replace(cfg, resume=True, ppo=dataclasses.replace(cfg.ppo, ema_decay=0.0)))
     # turned on at a resume of a run that had none: it starts at the checkpoint's weights
     late = Trainer(dataclasses.replace(cfg, out_dir=str(tmp_path / "plain"), resume=True))
     torch.testing.assert_close(late.average.state_dict()[k0], plain.loss.state_dict()[k0], rtol=0, atol=0)
