@@ -25,8 +25,6 @@ def main() -> None:
     missing = [str(c) for c in a.checkpoints if not c.exists()]
     if missing:
         raise SystemExit(f"checkpoints do not exist: {missing}")
-    if len(a.checkpoints) < 2:
-        raise SystemExit(f"need at least 2 checkpoints to average, got {len(a.checkpoints)}")
     if a.out.resolve() in {c.resolve() for c in a.checkpoints}:
         raise SystemExit(f"--out {a.out} is one of the inputs")
     try:

@@ -25,7 +25,7 @@ from dwqpp.evaluation import scenarios as S
 from dwqpp.evaluation.latent_report import analyze_latents
 from dwqpp.evaluation.report import markdown, plot_success_vs_rise, write_json
 from dwqpp.evaluation.runner import checkpoint_policy, run_scenario
-from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, load_policy_state, policy_weights
+from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, read_policy
 
 SETS = {
     "locomotion": lambda: [S.flat(), S.rough()],
@@ -60,27 +60,27 @@ def main() -> None:
     missing = [str(c) for c in a.checkpoints if not c.exists()]
     if missing:
         raise SystemExit(f"checkpoints do not exist: {missing}")
-    try:
-        weights = {n: policy_weights(c, a.weights) for n, c in zip(names, a.checkpoints, strict=True)}
+    try:                                          # each checkpoint read once: (model state, config, which weights)
+        loaded = {n: read_policy(c, a.weights) for n, c in zip(names, a.checkpoints, strict=True)}
     except ValueError as e:                       # --weights ema on a checkpoint without an average
         raise SystemExit(str(e)) from None
     torch.set_num_threads(a.torch_threads)
     a.out_dir.mkdir(parents=True, exist_ok=True)
     sets = {s: SETS[s]() for s in a.sets}
-    results = {"robots": a.robots, "seed": a.seed, "checkpoints": {}, "weights": weights,
+    results = {"robots": a.robots, "seed": a.seed, "checkpoints": {},
+               "weights": {n: label for n, (_, _, label) in loaded.items()},
                "sets": {k: [sc.name for sc in v] for k, v in sets.items()}}
-    jobs = [(n, c, sc) for n, c in zip(names, a.checkpoints, strict=True) for v in sets.values() for sc in v]
+    jobs = [(n, sc) for n in names for v in sets.values() for sc in v]
     cache: dict[str, tuple] = {}
-    for name, ckpt, sc in tqdm(jobs, desc="evaluate"):
+    for name, sc in tqdm(jobs, desc="evaluate"):
         if name not in cache:
-            state, cfg = load_policy_state(ckpt, a.weights)
+            state, cfg, _ = loaded[name]
             cache[name] = (cfg, checkpoint_policy(cfg, state))
         cfg, policy = cache[name]
         res = run_scenario(cfg, policy, sc, num_robots=a.robots, seed=a.seed)
         results["checkpoints"].setdefault(name, {})[sc.name] = res["summary"]
     if a.latent:
-        for name, ckpt in zip(names, a.checkpoints, strict=True):
-            state, cfg = load_policy_state(ckpt, a.weights)
+        for name, (state, cfg, _) in loaded.items():
             sub = a.out_dir / f"latent_{name}"
             sub.mkdir(exist_ok=True)
             results.setdefault("latent", {})[name] = analyze_latents(cfg, state, robots=min(a.robots, 64),

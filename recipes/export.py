@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, load_policy_state, policy_weights
+from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, read_policy
 from dwqpp.training.export import check_onnx, export, recorded_inputs
 
 
@@ -27,10 +27,9 @@ def main() -> None:
     if not (1 <= args.check_robots <= 4096):
         raise SystemExit(f"--check-robots must be in [1, 4096], got {args.check_robots}")
     try:
-        state, cfg = load_policy_state(args.checkpoint, args.weights)
+        state, cfg, weights = read_policy(args.checkpoint, args.weights)
     except ValueError as e:                       # --weights ema on a checkpoint without an average
         raise SystemExit(str(e)) from None
-    weights = policy_weights(args.checkpoint, args.weights)
     print(f"weights: {weights}")
     paths = export(cfg, state, args.out_dir, weights=weights)
     recorded = recorded_inputs(cfg, state, num_robots=args.check_robots)

@@ -105,21 +105,18 @@ WEIGHTS_HELP = ("which weights: the PPO iterate (raw), the moving average of the
 
 
 def load_policy_state(path: str | Path, weights: str = "auto") -> tuple[dict, TrainCfg]:
-    """(model state_dict, training config) of a checkpoint, for play / export / evaluation.
-
-    ``weights``: ``"raw"`` the PPO iterate, ``"ema"`` the moving average of the weights (``ppo.ema_decay``; an error
-    if the run kept none), ``"auto"`` the average where there is one, else the iterate.
-    """
-    model, cfg, _ = _read_policy(path, weights)
+    """(model state_dict, training config) of a checkpoint, for play / export / evaluation (:func:`read_policy`)."""
+    model, cfg, _ = read_policy(path, weights)
     return model, cfg
 
 
-def policy_weights(path: str | Path, weights: str = "auto") -> str:
-    """Which weights :func:`load_policy_state` reads: ``"raw"`` or ``"ema (decay D)"``, for reports."""
-    return _read_policy(path, weights)[2]
+def read_policy(path: str | Path, weights: str = "auto") -> tuple[dict, TrainCfg, str]:
+    """(model state_dict, training config, which weights) of a checkpoint, read once.
 
-
-def _read_policy(path: str | Path, weights: str) -> tuple[dict, TrainCfg, str]:
+    ``weights``: ``"raw"`` the PPO iterate, ``"ema"`` the moving average of the weights (``ppo.ema_decay``; an error
+    if the run kept none), ``"auto"`` the average where there is one, else the iterate. The third element names
+    what was read, for reports: ``"raw"`` or ``"ema (decay D)"``.
+    """
     path = Path(path)
     if weights not in WEIGHTS:
         raise ValueError(f"weights must be one of {WEIGHTS}, got {weights!r}")

@@ -77,7 +77,7 @@ def export(cfg: TrainCfg, model_state: dict, out_dir: Path, sensor_pose: list[fl
            weights: str | None = None) -> dict[str, Path]:
     """Write policy.pt (TorchScript), policy.onnx and contract.json; returns their paths.
 
-    ``weights`` (e.g. ``"raw"``, ``"ema (decay 0.99)"``: :func:`~dwqpp.training.checkpoint.policy_weights`) is
+    ``weights`` (e.g. ``"raw"``, ``"ema (decay 0.99)"``: :func:`~dwqpp.training.checkpoint.read_policy`) is
     written into the contract, so a deployed file says which of a checkpoint's weights it holds.
     """
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -17,7 +17,7 @@ import torch
 from torch import nn
 
 from dwqpp.training.averaging import WeightAverage, average_checkpoints, polyak_
-from dwqpp.training.checkpoint import load_policy_state, policy_weights
+from dwqpp.training.checkpoint import load_policy_state, read_policy
 from dwqpp.training.config import PPOCfg, TrainCfg, smoke_preset
 from dwqpp.training.trainer import Trainer
 
@@ -106,11 +106,11 @@ def test_trainer_average_is_saved_read_back_and_resumed(tmp_path: Path) -> None:
 
     ckpt = tmp_path / "ema" / "checkpoint.pt"
     auto, _ = load_policy_state(ckpt)
-    assert torch.equal(auto[k0], ema[k0]) and policy_weights(ckpt) == "ema (decay 0.5)"
+    assert torch.equal(auto[k0], ema[k0]) and read_policy(ckpt)[2] == "ema (decay 0.5)"
     iterate, _ = load_policy_state(ckpt, "raw")
-    assert torch.equal(iterate[k0], raw[k0]) and policy_weights(ckpt, "raw") == "raw"
+    assert torch.equal(iterate[k0], raw[k0]) and read_policy(ckpt, "raw")[2] == "raw"
     plain_ckpt = tmp_path / "plain" / "checkpoint.pt"
-    assert policy_weights(plain_ckpt) == "raw"
+    assert read_policy(plain_ckpt)[2] == "raw"
     with pytest.raises(ValueError, match="no weight average"):
         load_policy_state(plain_ckpt, "ema")
     with pytest.raises(ValueError, match="weights must be"):
