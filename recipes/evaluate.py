@@ -2,6 +2,7 @@
 
     python recipes/evaluate.py ckpt_a.pt ckpt_b.pt --names dreamwaqpp dreamwaq --robots 64 --out-dir eval/
     python recipes/evaluate.py CKPT --sets locomotion stairs_10_15 --robots 256
+    python recipes/evaluate.py CKPT CKPT --names raw ema --weights raw ema     # a run's iterate against its average
 
 Sets: ``locomotion`` (flat, rough: falls and tracking), ``stair_sweep`` (success against rise, runs 0.3 / 0.6 m),
 ``ablation`` (stairs-easy, stairs-hard, discrete, 20 s), ``stairs_10_15`` (10 and 15 cm stairs), ``estimation``
@@ -50,18 +51,27 @@ def main() -> None:
     p.add_argument("--torch-threads", type=int, default=1)
     p.add_argument("--out-dir", type=Path, default=Path("eval"))
     p.add_argument("--latent", action="store_true", help="also the latent analysis (PaCMAP, correlation, modulation)")
-    p.add_argument("--weights", choices=WEIGHTS, default="auto", help=WEIGHTS_HELP)
+    p.add_argument("--weights", nargs="+", choices=WEIGHTS, default=["auto"],
+                   help=WEIGHTS_HELP + "; one value for every checkpoint, or one per checkpoint (so one call compares "
+                   "a file's iterate and its average: CKPT CKPT --names raw ema --weights raw ema)")
     a = p.parse_args()
     if not 1 <= a.robots <= 4096:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
     names = a.names or [c.parent.name or c.stem for c in a.checkpoints]
+    if not a.names and len(set(names)) != len(names):       # files of one folder: name them by folder and file
+        names = [f"{c.parent.name}/{c.stem}" if c.parent.name else c.stem for c in a.checkpoints]
     if len(names) != len(a.checkpoints):
         raise SystemExit(f"--names needs one name per checkpoint ({len(a.checkpoints)}), got {len(names)}")
+    weights = a.weights * len(a.checkpoints) if len(a.weights) == 1 else a.weights
+    if len(weights) != len(a.checkpoints):
+        raise SystemExit(f"--weights needs one value, or one per checkpoint ({len(a.checkpoints)}), got {len(weights)}")
+    if len(set(names)) != len(names):
+        raise SystemExit(f"--names must be distinct (a checkpoint given twice needs two names), got {names}")
     missing = [str(c) for c in a.checkpoints if not c.exists()]
     if missing:
         raise SystemExit(f"checkpoints do not exist: {missing}")
     try:                                          # each checkpoint read once: (model state, config, which weights)
-        loaded = {n: read_policy(c, a.weights) for n, c in zip(names, a.checkpoints, strict=True)}
+        loaded = {n: read_policy(c, w) for n, c, w in zip(names, a.checkpoints, weights, strict=True)}
     except ValueError as e:                       # --weights ema on a checkpoint without an average
         raise SystemExit(str(e)) from None
     torch.set_num_threads(a.torch_threads)

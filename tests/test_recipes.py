@@ -152,13 +152,22 @@ def test_play_writes_a_rerun_recording(tiny_checkpoint: Path, tmp_path: Path) ->
 
 def test_evaluate_writes_report(tiny_checkpoint: Path, tmp_path: Path) -> None:
     res = run("evaluate.py", str(tiny_checkpoint), str(tiny_checkpoint), "--names", "a", "b", "--sets", "locomotion",
-              "--robots", "2", "--out-dir", str(tmp_path))
+              "--robots", "2", "--weights", "raw", "auto", "--out-dir", str(tmp_path))   # weights per checkpoint
     assert res.returncode == 0, res.stderr[-3000:]
     report = (tmp_path / "report.md").read_text()
     assert "| a |" in report and "| b |" in report and (tmp_path / "results.json").exists()
     assert "Weights: a: raw; b: raw." in report                       # the tiny run kept no moving average
     res = run("evaluate.py", str(tiny_checkpoint), "--weights", "ema", "--out-dir", str(tmp_path / "no"))
     assert res.returncode != 0 and "holds no weight average" in res.stderr and not (tmp_path / "no").exists()
+
+
+def test_evaluate_refuses_bad_weights_and_names(tiny_checkpoint: Path, tmp_path: Path) -> None:
+    ck = str(tiny_checkpoint)
+    res = run("evaluate.py", ck, ck, "--weights", "raw", "raw", "raw", "--out-dir", str(tmp_path / "a"))
+    assert res.returncode != 0 and "one per checkpoint (2), got 3" in res.stderr
+    res = run("evaluate.py", ck, ck, "--out-dir", str(tmp_path / "b"))       # the same file twice, no names
+    assert res.returncode != 0 and "--names must be distinct" in res.stderr
+    assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()
 
 
 def test_average_writes_a_loadable_checkpoint(tiny_checkpoint: Path, tmp_path: Path) -> None:

@@ -34,6 +34,30 @@ def reached_goal(progress_x: Tensor, terminated: Tensor, goal_x: float, within_s
     return (t_goal < within_steps) & (t_goal < t_fall)              # a fall in the same step does not count
 
 
+def goal_time(progress_x: Tensor, terminated: Tensor, goal_x: float, dt: float) -> Tensor:
+    """Seconds until the base first crossed ``goal_x`` before falling; inf where it never did. [T, N] x2 -> [N].
+
+    Step t's record is the state after t + 1 control steps, so a crossing at index t takes (t + 1) * dt.
+    """
+    t_goal = first_true(progress_x >= goal_x)
+    t_fall = first_true(terminated)
+    ok = (t_goal < progress_x.shape[0]) & (t_goal < t_fall)
+    return torch.where(ok, (t_goal + 1).float() * dt, torch.full(t_goal.shape, torch.inf))
+
+
+def stall_share(v_x: Tensor, progress_x: Tensor, terminated: Tensor, x_from: float, x_to: float,
+                threshold: float = 0.1) -> Tensor:
+    """Share of the alive steps with the base in [x_from, x_to) (the course) spent below ``threshold`` m/s along x.
+
+    Tells a robot that climbs slowly but steadily from one that stops and goes (stairs: the share of the flight
+    spent standing). v_x, progress_x, terminated [T, N] -> [N]; nan for robots never on the course.
+    """
+    on = alive_mask(terminated) & (progress_x >= x_from) & (progress_x < x_to)          # [T, N]
+    n_on = on.sum(0)
+    stalled = (on & (v_x < threshold)).sum(0)
+    return torch.where(n_on > 0, stalled.float() / n_on.clamp(min=1), torch.full(n_on.shape, torch.nan))
+
+
 def value_at_end(x: Tensor, terminated: Tensor) -> Tensor:
     """The value of a running counter x [T, N] at the fall, or at the last step. Returns [N]."""
     t = first_true(terminated).clamp(max=x.shape[0] - 1)

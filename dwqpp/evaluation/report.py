@@ -26,7 +26,9 @@ def markdown(results: dict, command: str) -> str:
              "line (stairs: on the last stair) within the goal time before any fall; scenarios without a goal line "
              "(flat, rough, discrete): no fall. Falls: trunk or head touched the terrain, or the body tilted past "
              "1 rad. Distance: from the spawn point at the end or at the fall. Calf collisions: contact onsets of "
-             "the 4 calves. Tracking error: mean ||v_cmd - v||_xy while alive. Bold: best per column.", ""]
+             "the 4 calves. Tracking error: mean ||v_cmd - v||_xy while alive. Goal time: median over all robots "
+             "of the seconds to the goal line (inf when fewer than half reach it). Stalled: the share of the steps "
+             "on the course (first riser to goal line) spent below 0.1 m/s forward. Bold: best per column.", ""]
     if "weights" in results:
         lines += ["Weights: " + "; ".join(f"{n}: {w}" for n, w in results["weights"].items()) + ".", ""]
     names = list(results["checkpoints"])
@@ -58,15 +60,17 @@ def markdown(results: dict, command: str) -> str:
         lines.append("")
         if any("est_err_xyz" in results["checkpoints"][n][s] for n in names for s in scenarios):
             lines += ["| checkpoint | scenario | tracking err [m/s] | estimator err v_x | v_y | v_z | recon err [m] "
-                      "| box-slot overflow [%] |",
-                      "|---|---|---|---|---|---|---|---|"]
+                      "| box-slot overflow [%] | goal time, median [s] | stalled on the course [%] |",
+                      "|---|---|---|---|---|---|---|---|---|---|"]
             for n in names:
                 for s in scenarios:
                     r = results["checkpoints"][n][s]
                     e = r["est_err_xyz"]
                     over = 100 * r.get("box_overflow_rate", float("nan"))      # absent in results of older versions
+                    goal = f"{r['goal_time_median']:.2f}" if "goal_time_median" in r else "–"   # inf: < half arrive
+                    stall = f"{100 * r['stall_share_mean']:.1f}" if "stall_share_mean" in r else "–"
                     lines.append(f"| {n} | {s} | {r['track_err_mean']:.3f} | {e[0]:.3f} | {e[1]:.3f} | {e[2]:.3f} | "
-                                 f"{r['recon_err_mean']:.3f} | {over:.1f} |")
+                                 f"{r['recon_err_mean']:.3f} | {over:.1f} | {goal} | {stall} |")
             lines.append("")
     return "\n".join(lines)
 

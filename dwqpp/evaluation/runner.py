@@ -133,6 +133,9 @@ def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
     }
     if sc.goal_x is not None:
         out["success"] = M.reached_goal(r["x"], term, sc.goal_x, round(sc.goal_seconds / dt))
+        out["goal_time"] = M.goal_time(r["x"], term, sc.goal_x, dt)                # [N] s, inf: never
+        course_from = sc.tile.start_offset if sc.tile.kind in ("linear_stairs", "ramp") else 0.0   # first edge [m]
+        out["stall_share"] = M.stall_share(r["v"][..., 0], r["x"], term, course_from, sc.goal_x)
     else:
         out["success"] = ~out["fell"]
     summary = {
@@ -147,4 +150,8 @@ def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
         "recon_err_mean": float(out["recon_err"].nanmean()),
         "box_overflow_rate": float((r["overflow"][-1] > 0).float().mean()),   # robots short of box slots (want 0)
     }
+    if sc.goal_x is not None:
+        t = out["goal_time"]
+        summary["goal_time_median"] = float(t.median())       # over all robots: inf when fewer than half arrive
+        summary["stall_share_mean"] = float(out["stall_share"].nanmean())
     return {"per_robot": out, "summary": summary}

@@ -34,6 +34,29 @@ def test_pure_metrics_hand_cases() -> None:
     assert torch.allclose(M.tracking_error(cmd, v, term), torch.full((2,), 2**0.5))
 
 
+def test_goal_time_and_stall_share_hand_cases() -> None:
+    term = torch.tensor([[0, 0, 0], [0, 1, 0], [0, 1, 0], [0, 0, 0]], dtype=torch.bool)   # [T=4, N=3]: robot 1 falls
+    x = torch.tensor([[0.0, 0.0, 0.0], [1.0, 2.0, 0.5], [2.0, 2.0, 0.5], [3.0, 3.0, 0.5]])
+    t = M.goal_time(x, term, goal_x=2.0, dt=0.5)
+    assert t.tolist() == [1.5, float("inf"), float("inf")]       # crossed at index 2 = after 3 steps; 1 fell; 2 never
+    v = torch.tensor([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.05, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    share = M.stall_share(v, x, term, x_from=1.0, x_to=3.0)
+    # robot 0 is on [1, 3) at t = 1, 2 (v 0.5, 0.05): half stalled; robot 1 at t = 1 only (its fall step), v 0; robot
+    # 2 never reaches x = 1: nan
+    assert share[:2].tolist() == [0.5, 1.0] and share[2].isnan()
+
+
+def test_goal_time_agrees_with_success() -> None:
+    """Property: reached_goal within k steps <=> goal_time <= k * dt, on random records."""
+    g = torch.Generator().manual_seed(0)
+    for _ in range(20):
+        x = torch.rand(50, 16, generator=g).cumsum(0) * 0.1        # [T, N], increasing
+        term = torch.rand(50, 16, generator=g) < 0.02
+        k = int(torch.randint(1, 50, (1,), generator=g))
+        ok = M.reached_goal(x, term, goal_x=1.5, within_steps=k)
+        assert torch.equal(ok, M.goal_time(x, term, goal_x=1.5, dt=0.02) <= k * 0.02 + 1e-9)
+
+
 def test_robot_held_still_fails_and_teleported_robot_succeeds() -> None:
     sc = S.linear_stairs(0.10, seconds=2.0)
     env = scenario_env(CFG, sc, num_robots=2, seed=0)
