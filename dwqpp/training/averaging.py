@@ -3,7 +3,7 @@
 Not in the paper. On this project's CPU budget the policy of one run swings between checkpoints: the 10 cm stair
 success of session 7's branch read 19.5, 7.0, 7.8, 27.3, 22.7, 35.9 and 63.3 % over its last 545 iterations
 (``benchmarks/eval_spread_steps``), and uniform averages of those checkpoints' weights read 44.9-56.2 %
-(README "Training status"). The average is only read (evaluation, export, play); PPO keeps stepping the raw
+(`checkpoints/HISTORY.md`). The average is only read (evaluation, export, play); PPO keeps stepping the raw
 weights, so turning it on does not change the training trajectory.
 
 After every iteration, for each trained parameter theta (Polyak & Juditsky 1992):
@@ -35,7 +35,8 @@ class WeightAverage:
     """The average of ``module``'s trainable parameters, addressed by their ``state_dict`` keys.
 
     ``state_dict()`` gives the module's full state with the trainable entries replaced by their averages (loads
-    into the same module); ``load_state_dict`` restores the averages from such a state.
+    into the same module); ``load_state_dict`` restores the averages from such a state. A parameter shared by two
+    submodules (so under two keys, as the critic's height encoder in the contrastive head) is averaged once.
     """
 
     def __init__(self, module: nn.Module, decay: float) -> None:
@@ -46,7 +47,9 @@ class WeightAverage:
         self.keys = [k for k, v in live.items() if isinstance(v, nn.Parameter) and v.requires_grad]
         if not self.keys:
             raise ValueError("module has no trainable parameters to average")
-        self._live = [live[k] for k in self.keys]
+        first: dict[int, int] = {}                       # id(parameter) -> its slot in avg
+        self._slot = [first.setdefault(id(live[k]), len(first)) for k in self.keys]    # key i -> avg[slot[i]]
+        self._live = list({id(live[k]): live[k] for k in self.keys}.values())          # unique, in slot order
         self.avg = [p.detach().clone() for p in self._live]
 
     @torch.no_grad()
@@ -55,16 +58,16 @@ class WeightAverage:
 
     def state_dict(self) -> dict[str, Tensor]:
         state = self.module.state_dict()
-        for k, a in zip(self.keys, self.avg, strict=True):
-            state[k] = a.clone()
+        for k, i in zip(self.keys, self._slot, strict=True):
+            state[k] = self.avg[i].clone()
         return state
 
     def load_state_dict(self, state: dict[str, Tensor]) -> None:
         missing = [k for k in self.keys if k not in state]
         if missing:
             raise KeyError(f"averaged state lacks {len(missing)} parameters, e.g. {missing[:3]}")
-        for k, a in zip(self.keys, self.avg, strict=True):
-            a.copy_(state[k])
+        for k, i in zip(self.keys, self._slot, strict=True):
+            self.avg[i].copy_(state[k])
 
 
 def average_checkpoints(paths: list[str | Path]) -> dict:

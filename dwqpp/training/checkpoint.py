@@ -76,7 +76,12 @@ def load_checkpoint(path: Path, trainer: Trainer) -> None:
                       "ppo.ema_decay = 0: the average is dropped and later checkpoints hold the PPO iterate only",
                       stacklevel=2)
     trainer.optim.load_state_dict(state["optimizer"])
-    trainer.lr = state["lr"]
+    trainer.lr = state["lr"]             # the step size where the run left it (the KL-adaptive schedule moves it)
+    saved_lr = state.get("config", {}).get("ppo", {}).get("lr")
+    if saved_lr is not None and saved_lr != trainer.cfg.ppo.lr:       # ppo.lr changed on the resuming command line
+        warnings.warn(f"ppo.lr is {trainer.cfg.ppo.lr} here and was {saved_lr} in {path}: the step size restarts at "
+                      f"{trainer.cfg.ppo.lr} (it was {state['lr']} at the checkpoint)", stacklevel=2)
+        trainer.lr = trainer.cfg.ppo.lr
     for group in trainer.optim.param_groups:
         group["lr"] = trainer.lr
     trainer.curriculum.load_state_dict(state["reward_curriculum"])

@@ -79,6 +79,24 @@ def test_weight_average_covers_trainable_parameters_only() -> None:
         other.load_state_dict({})
 
 
+def test_weight_average_keeps_a_shared_parameter_once() -> None:
+    torch.manual_seed(0)
+    shared = nn.Linear(3, 3)
+    net = nn.ModuleDict({"a": nn.Sequential(shared, nn.Linear(3, 1)), "b": nn.Sequential(shared)})
+    avg = WeightAverage(net, 0.5)
+    assert len(avg.keys) == 6 and len(avg.avg) == 4                         # a.0.* and b.0.* are one tensor each
+    w0 = shared.weight.detach().clone()
+    with torch.no_grad():
+        shared.weight.add_(2.0)
+    avg.update()
+    state = avg.state_dict()
+    torch.testing.assert_close(state["a.0.weight"], w0 + 1.0)
+    assert torch.equal(state["a.0.weight"], state["b.0.weight"])            # both keys carry the one average
+    other = WeightAverage(net, 0.5)
+    other.load_state_dict(state)
+    torch.testing.assert_close(other.avg[0], w0 + 1.0)
+
+
 def tiny_cfg(out: Path, **ppo) -> TrainCfg:
     base = smoke_preset()
     return dataclasses.replace(base, env=dataclasses.replace(base.env, num_envs=8, nthread=1), torch_threads=1,

@@ -88,3 +88,28 @@ def test_resume_starts_the_episode_statistics_afresh(tmp_path) -> None:
     load_checkpoint(tmp_path / "checkpoint.pt", resumed)
     assert resumed.iteration == 7
     assert torch.equal(resumed.running_length, torch.zeros(8)) and torch.equal(resumed.running_return, torch.zeros(8))
+
+
+def test_resume_keeps_the_saved_step_size_unless_lr_was_changed(tmp_path) -> None:
+    """The saved lr (where an adaptive schedule left it) is restored; a --ppo.lr changed at the resume wins, warned."""
+    import dataclasses
+
+    import pytest
+
+    from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
+    from dwqpp.training.config import smoke_preset
+    from dwqpp.training.trainer import Trainer
+
+    base = smoke_preset()
+    cfg = dataclasses.replace(base, env=dataclasses.replace(base.env, num_envs=8, nthread=1), torch_threads=1,
+                              out_dir=str(tmp_path / "run"))
+    trainer = Trainer(cfg)
+    trainer.lr = 4e-4                                          # as if the KL-adaptive schedule had moved it
+    save_checkpoint(tmp_path / "checkpoint.pt", trainer)
+    same = Trainer(cfg)
+    load_checkpoint(tmp_path / "checkpoint.pt", same)
+    assert same.lr == 4e-4 and all(g["lr"] == 4e-4 for g in same.optim.param_groups)
+    changed = Trainer(dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, lr=3e-4)))
+    with pytest.warns(UserWarning, match="step size restarts at 0.0003"):
+        load_checkpoint(tmp_path / "checkpoint.pt", changed)
+    assert changed.lr == 3e-4 and all(g["lr"] == 3e-4 for g in changed.optim.param_groups)
