@@ -5,7 +5,8 @@
     python recipes/evaluate.py CKPT CKPT --names raw ema --weights raw ema     # a run's iterate against its average
 
 Sets: ``locomotion`` (flat, rough: falls and tracking), ``stair_sweep`` (success against rise, runs 0.3 / 0.6 m),
-``ablation`` (stairs-easy, stairs-hard, discrete, 20 s), ``stairs_10_15`` (10 and 15 cm stairs), ``estimation``
+``ablation`` (stairs-easy, stairs-hard, discrete, 20 s), ``stairs_10_15`` (10 and 15 cm stairs; ``stairs_10``: the
+10 cm flight alone, for many checkpoints), ``estimation``
 (stairs with rises in [0.1, 0.3] m at 0.5 m/s for 5 s), ``failures`` (white noise, missing, frozen, calibration
 error on 10 cm stairs), ``sensor_swap`` (spinning and non-repetitive LiDAR patterns, zero-shot). Deterministic for a
 seed. The paper uses 1,000 robots; the default (64) finishes in minutes on 2 cores. ``--latent`` adds the latent
@@ -33,6 +34,7 @@ SETS = {
     "stair_sweep": S.stair_sweep,
     "ablation": S.ablation_table,
     "stairs_10_15": lambda: [S.linear_stairs(0.10), S.linear_stairs(0.15)],
+    "stairs_10": lambda: [S.linear_stairs(0.10)],
     "estimation": lambda: [dataclasses.replace(S.linear_stairs(r, vx=0.5, seconds=5.0), name=f"est_rise{r:.2f}")
                            for r in (0.1, 0.2, 0.3)],
     "failures": lambda: S.failure_set(S.linear_stairs(0.10)),

@@ -3,7 +3,7 @@
 Not in the paper. On this project's CPU budget the policy of one run swings between checkpoints: the 10 cm stair
 success of session 7's branch read 19.5, 7.0, 7.8, 27.3, 22.7, 35.9 and 63.3 % over its last 545 iterations
 (``benchmarks/eval_spread_steps``), and uniform averages of those checkpoints' weights read 44.9-56.2 %
-(`checkpoints/HISTORY.md`). The average is only read (evaluation, export, play); PPO keeps stepping the raw
+(``checkpoints/HISTORY.md``). The average is only read (evaluation, export, play); PPO keeps stepping the raw
 weights, so turning it on does not change the training trajectory.
 
 After every iteration, for each trained parameter theta (Polyak & Juditsky 1992):

@@ -172,7 +172,7 @@ def stairs_preset() -> TrainCfg:
     commands within +-0.25 rad/s (straighter paths out of the stair pits), and a foot-clearance cost 1,000x DreamWaQ's
     (-10) measured against the riser 0.1 m ahead of each moving foot (``RewardCfg.foot_clearance_lookahead``): the
     gait learned with DreamWaQ's term swung its hind feet 4-5 cm high on average, and a stalled robot stood with a
-    foot pressed against a riser (`checkpoints/HISTORY.md`).
+    foot pressed against a riser (``checkpoints/HISTORY.md``).
     """
     base = cpu_preset()
     env = base.env
