@@ -50,6 +50,10 @@ class QuadrupedCfg:
     camera: bool = True                   # ray-cast the exteroceptive sensor (False: blind env, no point keys)
     episode_length_s: float = 20.0        # time-out, marked as truncation [s]
     max_tilt: float = 1.0                 # terminate when the body tilts more than this [rad]
+    action_clip: float = 10.0             # actions are clamped to +-this before they reach the robot and the rewards
+                                          # (0 = never): wide, so exploration noise is not pinned (REFERENCE section
+                                          # 3), but a policy whose means run away (a = 1e4 seen in one run) meets
+                                          # bounded costs; 10 x 0.25 rad is already past every Go1 joint range
     curriculum: bool = True               # game-style terrain curriculum
     max_init_level: int = 0               # robots start on levels [0, max_init_level]
     spawn_xy: float = 0.5                 # spawn offset ~ U(-s, s) around the tile centre, per axis [m]
@@ -68,6 +72,8 @@ class QuadrupedCfg:
             raise ValueError(f"episode_length_s must be in [1, 3600] s, got {self.episode_length_s}")
         if not (0.1 <= self.max_tilt <= np.pi):
             raise ValueError(f"max_tilt must be in [0.1, pi] rad, got {self.max_tilt}")
+        if not (self.action_clip == 0.0 or 1.0 <= self.action_clip <= 1000.0):
+            raise ValueError(f"action_clip must be 0 (never) or in [1, 1000], got {self.action_clip}")
         if not (0 <= self.max_init_level < self.terrain.num_levels):
             raise ValueError(f"max_init_level must be in [0, {self.terrain.num_levels - 1}], got {self.max_init_level}")
         if not (0.0 <= self.spawn_xy <= 10.0) or not (0.0 <= self.spawn_yaw <= np.pi):
@@ -93,7 +99,8 @@ class QuadrupedCfg:
         return round(self.episode_length_s / self.physics.control_dt)
 
 
-INFO_KEYS = ("calf_collisions", "thigh_collisions", "distance", "terrain_level", "nonfinite_resets", "box_overflow")
+INFO_KEYS = ("calf_collisions", "thigh_collisions", "distance", "terrain_level", "nonfinite_resets", "box_overflow",
+             "action_clipped")
 
 
 class QuadrupedEnv(EnvBase):
@@ -216,7 +223,7 @@ class QuadrupedEnv(EnvBase):
             }
         dev = self.device
         self.observation_spec = Composite(obs, shape=(N,)).to(dev)
-        self.action_spec = Unbounded((N, A), device=dev)         # never clipped (REFERENCE section 3)
+        self.action_spec = Unbounded((N, A), device=dev)         # the env clamps at +-cfg.action_clip itself
         self.reward_spec = Unbounded((N, 1), device=dev)
         self.full_done_spec = Composite(
             done=Categorical(2, (N, 1), dtype=torch.bool),
@@ -382,6 +389,9 @@ class QuadrupedEnv(EnvBase):
         else:
             bad_action = ~torch.isfinite(a).all(-1)
             a = torch.nan_to_num(a, nan=0.0, posinf=0.0, neginf=0.0)
+        if cfg.action_clip > 0:
+            self.info["action_clipped"] = (a.abs() > cfg.action_clip).float().mean(-1)   # [N] share of joints
+            a = a.clamp(-cfg.action_clip, cfg.action_clip)
         self.last_actions2.copy_(self.last_actions)
         self.last_actions.copy_(self.actions)
         self.actions.copy_(a)

@@ -145,6 +145,8 @@ def _upgrade_config(cfg: TrainCfg) -> TrainCfg:
     """
     if "velocity_input" not in vars(cfg.context):    # before session 3 the velocity head read the sampled z^p
         object.__setattr__(cfg.context, "velocity_input", "z")
+    if "action_clip" not in vars(cfg.env):           # before session 10 actions reached the robot unclamped
+        object.__setattr__(cfg.env, "action_clip", 0.0)
     slots = cfg.env.box_slots
     if slots is not None and (slots.window, slots.refresh) == OLD_BOX_WINDOW:
         # the simulator's box selection, not the policy: the old default window overflowed the slots on stairs

@@ -48,8 +48,10 @@ def contract(cfg: TrainCfg) -> dict:
         "kp": r.kp,
         "kd": r.kd,
         "torque_limits_nm": list(r.torque_limits),
-        "action": "q_target = default_pose + action_scale * action (never clipped)",
+        "action": ("q_target = default_pose + action_scale * clamp(action, -action_clip, action_clip)" if
+                   cfg.env.action_clip > 0 else "q_target = default_pose + action_scale * action (never clipped)"),
         "action_scale": r.action_scale,
+        "action_clip": cfg.env.action_clip,      # 0: never clipped; last_action in the observation is the clamped one
         "control_rate_hz": 1.0 / cfg.env.physics.control_dt,
         "pd_rate_hz": 1.0 / cfg.env.physics.timestep,
         "observation": {

@@ -36,7 +36,8 @@ METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_r
            "track_err_xy", "terrain_level", "falls", "nonfinite_resets", "lr", "beta_p", "beta_e", "p_boot",
            "loss_objective", "loss_critic", "loss_entropy", "loss_estimation", "loss_vae_p", "loss_vae_e",
            "loss_contrastive", "loss_versatility", "recon_p", "recon_e", "kl_approx", "kl_gauss", "skipped_updates",
-           "estimation_rmse", "kl_p", "kl_p_active", "kl_e", "kl_e_active", "box_overflow", "kl_max", "kl_stop")
+           "estimation_rmse", "kl_p", "kl_p_active", "kl_e", "kl_e_active", "box_overflow", "kl_max", "kl_stop",
+           "action_clipped")
 
 
 class Trainer:
@@ -231,6 +232,8 @@ class Trainer:
             "nonfinite_resets": float(nxt["info", "nonfinite_resets"][:, -1].sum()),
             # share of robots that ever had more terrain boxes in reach than box slots (should stay 0)
             "box_overflow": float((nxt["info", "box_overflow"][:, -1] > 0).float().mean()),
+            # share of the joint actions of the rollout clamped by env.action_clip (0 in a healthy run)
+            "action_clipped": float(nxt["info", "action_clipped"].mean()),
             "_returns": returns,
         }
 

@@ -157,9 +157,29 @@ def test_nonfinite_robot_is_reset_alone_and_counted() -> None:
     assert out["terminated"][1, 0] and env.info["nonfinite_resets"][1] == 1.0
 
 
+def test_runaway_actions_are_clamped_before_the_robot_and_the_costs_and_counted() -> None:
+    """A 1e4 action (a run's runaway policy) reaches the PD targets, the action-rate cost and the observed last
+    action as +-action_clip, and the share of clamped joints is reported; an action inside the bound is untouched."""
+    costs = {}
+    for clip in (10.0, 0.0):
+        env = small_env(2, camera=False, action_clip=clip)
+        env.reset()
+        act = torch.zeros(2, 12)
+        act[0, :3] = torch.tensor([1e4, -1e4, 3.0])
+        out = env._step(TensorDict({"action": act}, batch_size=[2]))
+        if clip:
+            assert env.actions[0, :3].tolist() == [10.0, -10.0, 3.0] and env.actions[1].eq(0).all()
+            assert env.info["action_clipped"].tolist() == pytest.approx([2 / 12, 0.0])
+            assert out["proprio"][0, 33:36].tolist() == pytest.approx([10.0, -10.0, 3.0])      # last action, clamped
+        else:
+            assert env.actions[0, 0] == 1e4 and env.info["action_clipped"].eq(0).all()
+        costs[clip] = float(R.cost_action_rate(env.actions, env.last_actions)[0])
+    assert costs[10.0] == pytest.approx(10.0**2 * 2 + 3.0**2) and costs[0.0] == pytest.approx(2e8 + 9.0)
+
+
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("num_envs", 0), ("episode_length_s", 0.0), ("max_tilt", 5.0), ("max_init_level", 99)],
+    [("num_envs", 0), ("episode_length_s", 0.0), ("max_tilt", 5.0), ("max_init_level", 99), ("action_clip", 0.5)],
 )
 def test_invalid_config_names_the_field(field: str, value: object) -> None:
     with pytest.raises(ValueError, match=field):

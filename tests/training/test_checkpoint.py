@@ -113,3 +113,12 @@ def test_resume_keeps_the_saved_step_size_unless_lr_was_changed(tmp_path) -> Non
     with pytest.warns(UserWarning, match="step size restarts at 0.0003"):
         load_checkpoint(tmp_path / "checkpoint.pt", changed)
     assert changed.lr == 3e-4 and all(g["lr"] == 3e-4 for g in changed.optim.param_groups)
+
+
+def test_old_config_keeps_unclamped_actions() -> None:
+    """Checkpoints trained before env.action_clip existed are evaluated as they were trained: actions unclamped."""
+    cfg = TrainCfg()
+    assert cfg.env.action_clip == 10.0
+    object.__delattr__(cfg.env, "action_clip")             # what unpickling a pre-session-10 QuadrupedCfg gives
+    assert _upgrade_config(cfg).env.action_clip == 0.0
+    assert _upgrade_config(TrainCfg()).env.action_clip == 10.0
