@@ -52,8 +52,9 @@ class QuadrupedCfg:
     max_tilt: float = 1.0                 # terminate when the body tilts more than this [rad]
     action_clip: float = 10.0             # actions are clamped to +-this before they reach the robot and the rewards
                                           # (0 = never): wide, so exploration noise is not pinned (REFERENCE section
-                                          # 3), but a policy whose means run away (a = 1e4 seen in one run) meets
-                                          # bounded costs; 10 x 0.25 rad is already past every Go1 joint range
+                                          # 3), but a policy whose means run away (one run's action-rate cost
+                                          # reached -3.6e6 per step, its std stayed 0.5-0.7) meets bounded costs;
+                                          # 10 x 0.25 rad is already past every Go1 joint range
     curriculum: bool = True               # game-style terrain curriculum
     max_init_level: int = 0               # robots start on levels [0, max_init_level]
     spawn_xy: float = 0.5                 # spawn offset ~ U(-s, s) around the tile centre, per axis [m]

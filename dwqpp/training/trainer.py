@@ -232,7 +232,7 @@ class Trainer:
             "nonfinite_resets": float(nxt["info", "nonfinite_resets"][:, -1].sum()),
             # share of robots that ever had more terrain boxes in reach than box slots (should stay 0)
             "box_overflow": float((nxt["info", "box_overflow"][:, -1] > 0).float().mean()),
-            # share of the joint actions of the rollout clamped by env.action_clip (0 in a healthy run)
+            # share of the joint actions of the rollout clamped by env.action_clip (~1e-5 in a healthy run)
             "action_clipped": float(nxt["info", "action_clipped"].mean()),
             "_returns": returns,
         }
