@@ -117,7 +117,10 @@ def test_resume_keeps_the_saved_step_size_unless_lr_was_changed(tmp_path) -> Non
 
 def test_old_config_keeps_unclamped_actions() -> None:
     """Checkpoints trained before env.action_clip existed are evaluated as they were trained: actions unclamped."""
+    import dataclasses
+
     cfg = TrainCfg()
+    cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env))   # a copy: TrainCfg's default env is shared
     assert cfg.env.action_clip == 10.0
     object.__delattr__(cfg.env, "action_clip")             # what unpickling a pre-session-10 QuadrupedCfg gives
     assert _upgrade_config(cfg).env.action_clip == 0.0
