@@ -82,7 +82,11 @@ def main() -> None:
     results = {"robots": a.robots, "seed": a.seed, "checkpoints": {},
                "weights": {n: label for n, (_, _, label) in loaded.items()},
                "sets": {k: [sc.name for sc in v] for k, v in sets.items()}}
-    jobs = [(n, sc) for n in names for v in sets.values() for sc in v]
+    scenarios: dict[str, S.Scenario] = {}      # sets share scenarios (failures and stairs_10_15: the 10 cm flight);
+    for v in sets.values():                     # results are keyed by scenario name, so each one runs once
+        for sc in v:
+            scenarios.setdefault(sc.name, sc)
+    jobs = [(n, sc) for n in names for sc in scenarios.values()]
     cache: dict[str, tuple] = {}
     for name, sc in tqdm(jobs, desc="evaluate"):
         if name not in cache:

@@ -161,6 +161,15 @@ def test_evaluate_writes_report(tiny_checkpoint: Path, tmp_path: Path) -> None:
     assert res.returncode != 0 and "holds no weight average" in res.stderr and not (tmp_path / "no").exists()
 
 
+def test_evaluate_runs_a_scenario_shared_by_two_sets_once(tiny_checkpoint: Path, tmp_path: Path) -> None:
+    res = run("evaluate.py", str(tiny_checkpoint), "--sets", "stairs_10", "stairs_10_15", "--robots", "2",
+              "--out-dir", str(tmp_path))
+    assert res.returncode == 0, res.stderr[-3000:]
+    assert "2/2" in res.stderr and "3/3" not in res.stderr          # the 10 cm flight is in both sets
+    report = (tmp_path / "report.md").read_text()
+    assert "## stairs_10\n" in report and "## stairs_10_15" in report
+
+
 def test_evaluate_refuses_bad_weights_and_names(tiny_checkpoint: Path, tmp_path: Path) -> None:
     ck = str(tiny_checkpoint)
     res = run("evaluate.py", ck, ck, "--weights", "raw", "raw", "raw", "--out-dir", str(tmp_path / "a"))
