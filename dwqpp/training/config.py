@@ -33,11 +33,11 @@ class PPOCfg:
     minibatches: int = 4
     chunk: int = 1024                # minibatches are processed in sub-batches of this size (gradient accumulation):
                                      # the PointNet's activations then stay in cache (about 1.4x faster on CPU)
-    lr: float = 1e-3
+    lr: float = 1e-3                 # Adam step size (the starting one when desired_kl > 0)
     desired_kl: float = 0.01         # adaptive learning rate on the approximate KL; 0 keeps lr fixed
     max_kl: float = 0.0              # trust-region guard: a minibatch measuring KL(rollout policy || policy now) above
                                      # this undoes the last optimizer step and ends the iteration's update; 0 = off
-    gamma: float = 0.99
+    gamma: float = 0.99              # discount
     lmbda: float = 0.95              # GAE lambda
     max_grad_norm: float = 1.0
     ema_decay: float = 0.0           # weight average for evaluate/export/play: 0 off, 0.99 = mean age 99 iterations
