@@ -70,8 +70,8 @@ class ObsPipelineCfg:
     history: HistoryCfg = HistoryCfg()
     sensor_bias: SensorBiasCfg = SensorBiasCfg()
     point_noise: PointNoiseCfg = PointNoiseCfg()
-    memory: MemoryCfg = MemoryCfg(velocity_key="v_hat",    # Eq. 3 integrates the estimator's velocity; without a
-                                  fallback_velocity_key="base_lin_vel")   # policy (scripted runs) ground truth
+    # Eq. 3 integrates the estimator's velocity v_hat; without a policy (scripted runs) the ground truth
+    memory: MemoryCfg = MemoryCfg(velocity_key="v_hat", fallback_velocity_key="base_lin_vel")
     roll_drop: RollDropCfg = RollDropCfg()
 
 

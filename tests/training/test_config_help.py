@@ -32,13 +32,20 @@ def _config_classes(cls: type, seen: set[type]) -> set[type]:
 
 
 def stolen_help(cls: type) -> list[tuple[str, str]]:
-    """(field with a wrapped inline comment, next field without one) pairs: the second shows the first's wrap."""
+    """(field with a wrapped inline comment, next field without one) pairs: the second shows the first's wrap; and
+    (field, "its own next line") for a declaration over several lines whose comment tyro cuts at the first."""
     lines = inspect.getsource(cls).splitlines()
     names = {f.name for f in dataclasses.fields(cls)}
     pairs = []
     for i, line in enumerate(lines):
         m = _FIELD.match(line)
-        if not m or m.group(2) not in names or m.group(3):
+        if m and m.group(2) in names and m.group(3):
+            # a declaration over several lines whose comment goes on: tyro shows the first line's comment only
+            code = line[: line.index("#")]
+            if code.count("(") > code.count(")") and "#" in lines[i + 1]:
+                pairs.append((m.group(2), "its own next line"))
+            continue
+        if not m or m.group(2) not in names:
             continue
         j = i - 1
         while j >= 0 and (c := _COMMENT.match(lines[j])) and len(c.group(1)) > len(m.group(1)):
@@ -60,7 +67,13 @@ def test_checker_finds_a_wrapped_comment():
         b: int = 2
         c: int = 3      # c's own
 
+    @dataclasses.dataclass
+    class Wrapped:
+        a: tuple = (1,      # a comment over
+                    2)      # two lines
+
     assert stolen_help(Bad) == [("a", "b")]
+    assert stolen_help(Wrapped) == [("a", "its own next line")]
 
 
 @pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
