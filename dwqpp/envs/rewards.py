@@ -55,9 +55,17 @@ def cost_body_height(height: Tensor, target: float) -> Tensor:
     return (target - height).pow(2)
 
 
-def cost_foot_clearance(foot_height: Tensor, foot_vel_xy: Tensor, target: float) -> Tensor:
-    """sum_f (p^des_z - p_z,f)^2 * ||v_xy,f||, foot heights above the terrain. [N, 4], [N, 4, 2] -> [N]."""
-    return ((target - foot_height).pow(2) * foot_vel_xy.norm(dim=-1)).sum(-1)
+def cost_foot_clearance(foot_height: Tensor, foot_vel_xy: Tensor, target: float, speed_cap: float = 0.0) -> Tensor:
+    """sum_f (p^des_z - p_z,f)^2 * ||v_xy,f||, foot heights above the terrain. [N, 4], [N, 4, 2] -> [N].
+
+    ``speed_cap`` > 0 [m/s] replaces ||v_xy,f|| by min(||v_xy,f||, speed_cap) (not in DreamWaQ): a swinging foot then
+    pays the same per step whatever its speed above the cap, so walking faster stops costing clearance in proportion
+    (with the proportional term and a large weight, slowing down on stairs pays); RewardCfg.foot_clearance_speed_cap.
+    """
+    speed = foot_vel_xy.norm(dim=-1)                                                   # [N, 4]
+    if speed_cap > 0.0:
+        speed = speed.clamp(max=speed_cap)
+    return ((target - foot_height).pow(2) * speed).sum(-1)
 
 
 def lookahead_points(foot_xy: Tensor, foot_vel_xy: Tensor, distance: float, min_speed: float = 0.05) -> Tensor:
@@ -135,7 +143,8 @@ def cost_collision(count: Tensor) -> Tensor:
     return count
 
 
-_SETTINGS = ("foot_clearance_target", "foot_clearance_lookahead", "only_positive")   # RewardCfg fields, not weights
+_SETTINGS = ("foot_clearance_target", "foot_clearance_lookahead", "foot_clearance_speed_cap",
+             "only_positive")                                                      # RewardCfg fields, not weights
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -168,6 +177,8 @@ class RewardCfg:
     foot_clearance_lookahead: float = 0.0        # > 0: clearance measured against the higher of the terrain under a
                                                  # moving foot and this far ahead of it along its velocity [m]
                                                  # (lookahead_points; 0 = DreamWaQ's term)
+    foot_clearance_speed_cap: float = 0.0        # > 0: the clearance cost's foot-speed factor is capped here [m/s]
+                                                 # (0 = DreamWaQ's, proportional to the speed)
     only_positive: bool = True                   # clip the total at 0 (legged_gym default): with negative totals
                                                  # and terminations, falling early would pay
 
@@ -184,6 +195,9 @@ class RewardCfg:
         if not (0.0 <= self.foot_clearance_lookahead <= 0.5):
             raise ValueError(f"foot_clearance_lookahead must be in [0, 0.5] m (0 = off), "
                              f"got {self.foot_clearance_lookahead}")
+        if not (0.0 <= self.foot_clearance_speed_cap <= 5.0):
+            raise ValueError(f"foot_clearance_speed_cap must be in [0, 5] m/s (0 = off), "
+                             f"got {self.foot_clearance_speed_cap}")
 
     @property
     def term_names(self) -> tuple[str, ...]:

@@ -86,3 +86,33 @@ def test_reward_cfg_rejects_a_lookahead_out_of_range_by_name():
     with pytest.raises(ValueError, match="foot_clearance_lookahead"):
         R.RewardCfg(foot_clearance_lookahead=0.6)
     assert "foot_clearance_lookahead" not in R.RewardCfg().term_names               # a setting, not a weight
+
+
+def test_foot_clearance_speed_cap_hand_computed():
+    """Two feet 7 cm up (target 12 cm): one swinging at 2 m/s, one at 0.5 m/s; cap 1 m/s."""
+    h = torch.tensor([[0.07, 0.07]])                                                   # [1, 2]
+    vel = torch.tensor([[[2.0, 0.0], [0.0, 0.5]]])                                     # [1, 2, 2]
+    # (0.05)^2 = 0.0025: uncapped 0.0025 * (2 + 0.5) = 0.00625; capped 0.0025 * (1 + 0.5) = 0.00375
+    assert torch.allclose(R.cost_foot_clearance(h, vel, target=0.12), torch.tensor([0.00625]))
+    assert torch.allclose(R.cost_foot_clearance(h, vel, target=0.12, speed_cap=1.0), torch.tensor([0.00375]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), cap=st.floats(0.05, 3.0))
+def test_foot_clearance_speed_cap_bounds_the_cost_and_ignores_speed_above_it(seed, cap):
+    g = torch.Generator().manual_seed(seed)
+    h = torch.rand(8, 4, generator=g) * 0.3 - 0.05                                    # [N, 4]
+    vel = torch.randn(8, 4, 2, generator=g)                                            # [N, 4, 2]
+    plain = R.cost_foot_clearance(h, vel, target=0.12)
+    capped = R.cost_foot_clearance(h, vel, target=0.12, speed_cap=cap)
+    assert (capped <= plain + 1e-7).all()                                              # never more than DreamWaQ's
+    assert (capped <= cap * (0.12 - h).pow(2).sum(-1) + 1e-7).all()                    # bounded by the cap
+    above = vel / vel.norm(dim=-1, keepdim=True) * (cap + 0.5)                         # every foot above the cap
+    faster = R.cost_foot_clearance(h, above, target=0.12, speed_cap=cap)
+    assert torch.allclose(faster, cap * (0.12 - h).pow(2).sum(-1), rtol=1e-5)
+
+
+def test_reward_cfg_rejects_a_speed_cap_out_of_range_by_name():
+    with pytest.raises(ValueError, match="foot_clearance_speed_cap"):
+        R.RewardCfg(foot_clearance_speed_cap=-1.0)
+    assert "foot_clearance_speed_cap" not in R.RewardCfg().term_names              # a setting, not a weight
