@@ -45,6 +45,7 @@ import mujoco
 import torch
 from torch import Tensor
 
+from dwqpp.envs.rotations import quat_to_matrix
 from dwqpp.envs.scene import TERRAIN_GROUP, SceneIndex
 
 MAXVAL = 1e10          # MuJoCo's mjMAXVAL: a larger |qpos|, |qvel| or |qacc| counts as diverged ("huge value")
@@ -115,7 +116,10 @@ class WarpBackend:
         d, m = self.d, self.m
         self._qpos, self._qvel, self._qacc = t(d.qpos), t(d.qvel), t(d.qacc)     # live [N, nq], [N, nv] views
         self._ctrl = t(d.ctrl)
-        self._site_xpos, self._site_xmat = t(d.site_xpos), t(d.site_xmat)      # [N, nsite, 3], [N, nsite, 3, 3]
+        self._site_xpos = t(d.site_xpos)                                       # [N, nsite, 3]
+        # mujoco-warp 4.0 keeps site frames as matrices, 4.1 as quaternions (wxyz)
+        self._site_xmat = t(d.site_xmat) if hasattr(d, "site_xmat") else None  # [N, nsite, 3, 3]
+        self._site_xquat = None if hasattr(d, "site_xmat") else t(d.site_xquat)  # [N, nsite, 4]
         self._xpos = t(d.xpos)                                                 # [N, nbody, 3]
         self._sensordata, self._act_force = t(d.sensordata), t(d.actuator_force)
         self._rq, self._rv = t(self._rec_qpos), t(self._rec_qvel)              # [S, N, nq], [S, N, nv]
@@ -257,7 +261,9 @@ class WarpBackend:
         return self._xpos.clone()                                              # [N, nbody, 3]
 
     def site_mat(self, site: int) -> Tensor:
-        return self._site_xmat[:, site].clone()                                # [N, 3, 3]
+        if self._site_xmat is not None:
+            return self._site_xmat[:, site].clone()                            # [N, 3, 3]
+        return quat_to_matrix(self._site_xquat[:, site])                       # [N, 3, 3]
 
     def sensordata(self) -> Tensor:
         return self._sensordata.clone()
