@@ -2,8 +2,10 @@
 
 Session 12 diagnostic (its output is in checkpoints/HISTORY.md, session 12). A stalled step: alive, on the course
 (first riser to goal line), forward speed below 0.1 m/s (as ``metrics.stall_share``). For stalled and moving steps it
-prints the estimator's forward speed v̂_x, the number of feet in contact, the lowest front-foot height above the
-terrain, new calf contacts per second, where on the tread the base stands, and how long the stalls last.
+prints the estimator's forward speed v̂_x, the number of feet in contact, the highest foot's height above the
+terrain (and how often it is a front foot; feet FL, FR, RL, RR), new calf contacts per second, where on the tread
+the base stands, and how long the stalls last. Step shares are pooled over robots (``stall_share`` averages per
+robot, so the two differ).
 
     MUJOCO_GL=egl python benchmarks/eval_s12/stall_diagnostic.py CKPT [CKPT ...]
 """
@@ -50,14 +52,15 @@ for path in sys.argv[1:]:
     on = (x > sc.tile.start_offset) & (x < sc.goal_x) & alive                        # [T, N]
     stalled, moving = on & (v < 0.1), on & (v >= 0.1)
     contacts = r["foot_contact"].sum(-1)                                             # [T, N]
-    front_h = r["foot_h"][..., :2].min(-1).values                                    # [T, N] FL, FR (foot order)
+    top_h, top_foot = r["foot_h"].max(-1)                                            # [T, N] highest foot, its index
     calf_new = torch.diff(r["calf"], dim=0, prepend=r["calf"][:1]).clamp(min=0)      # [T, N] new contacts per step
     tread = torch.remainder(x - sc.tile.start_offset, sc.tile.step_run)              # [T, N] m past the last riser
     print(path, label, f"success {float(out['per_robot']['success'].float().mean()):.3f}")
     print(f"  stalled share of course steps {float(stalled.sum() / on.sum()):.3f}")
     for name, m in (("stalled", stalled), ("moving", moving)):
         print(f"  {name:8s} v_x q10/50/90 {quantiles(v[m])}  v_hat_x {quantiles(v_hat[m])}  "
-              f"feet in contact {quantiles(contacts[m])}  lowest front foot [m] {quantiles(front_h[m])}  "
+              f"feet in contact {quantiles(contacts[m])}  highest foot [m] {quantiles(top_h[m])}, a front one "
+              f"{float((top_foot[m] < 2).float().mean()):.2f}  "
               f"new calf contacts/s {float(calf_new[m].float().mean() / dt):.2f}  "
               f"base past the last riser [m] {quantiles(tread[m])}")
     lengths = stall_lengths(stalled, dt)
