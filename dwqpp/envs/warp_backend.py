@@ -117,9 +117,9 @@ class WarpBackend:
         self._qpos, self._qvel, self._qacc = t(d.qpos), t(d.qvel), t(d.qacc)     # live [N, nq], [N, nv] views
         self._ctrl = t(d.ctrl)
         self._site_xpos = t(d.site_xpos)                                       # [N, nsite, 3]
-        # mujoco-warp 4.0 keeps site frames as matrices, 4.1 as quaternions (wxyz)
-        self._site_xmat = t(d.site_xmat) if hasattr(d, "site_xmat") else None  # [N, nsite, 3, 3]
-        self._site_xquat = None if hasattr(d, "site_xmat") else t(d.site_xquat)  # [N, nsite, 4]
+        mat = hasattr(d, "site_xmat")       # mujoco-warp 4.0 keeps site frames as matrices, 4.1 as quaternions (wxyz)
+        self._site_xmat = t(d.site_xmat) if mat else None                      # [N, nsite, 3, 3]
+        self._site_xquat = None if mat else t(d.site_xquat)                    # [N, nsite, 4]
         self._xpos = t(d.xpos)                                                 # [N, nbody, 3]
         self._sensordata, self._act_force = t(d.sensordata), t(d.actuator_force)
         self._rq, self._rv = t(self._rec_qpos), t(self._rec_qvel)              # [S, N, nq], [S, N, nv]
