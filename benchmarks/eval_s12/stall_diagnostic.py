@@ -4,8 +4,8 @@ Session 12 diagnostic (its output is in checkpoints/HISTORY.md, session 12). A s
 (first riser to goal line), forward speed below 0.1 m/s (as ``metrics.stall_share``). For stalled and moving steps it
 prints the estimator's forward speed v̂_x, the number of feet in contact, the highest foot's height above the
 terrain (and how often it is a front foot; feet FL, FR, RL, RR), new calf contacts per second, where on the tread
-the base stands, and how long the stalls last. Step shares are pooled over robots (``stall_share`` averages per
-robot, so the two differ).
+the base stands, how much the policy's (mean) action changes per step, and how long the stalls last. Step shares
+are pooled over robots (``stall_share`` averages per robot, so the two differ).
 
     MUJOCO_GL=egl python benchmarks/eval_s12/stall_diagnostic.py CKPT [CKPT ...]
 """
@@ -43,7 +43,14 @@ torch.set_num_threads(2)
 for path in sys.argv[1:]:
     state, cfg, label = read_policy(path, "auto")
     sc = S.linear_stairs(0.10)
-    out = run_scenario(cfg, checkpoint_policy(cfg, state), sc, num_robots=256, seed=0, keep_records=True)
+    policy, actions = checkpoint_policy(cfg, state), []
+
+    def recorded(td, policy=policy, actions=actions):
+        td = policy(td)
+        actions.append(td["action"].clone())                                         # [N, 12]
+        return td
+
+    out = run_scenario(cfg, recorded, sc, num_robots=256, seed=0, keep_records=True)
     r = out["records"]
     dt = 0.02
     x, term = r["x"], r["term"]                                                      # [T, N]
@@ -54,6 +61,8 @@ for path in sys.argv[1:]:
     contacts = r["foot_contact"].sum(-1)                                             # [T, N]
     top_h, top_foot = r["foot_h"].max(-1)                                            # [T, N] highest foot, its index
     calf_new = torch.diff(r["calf"], dim=0, prepend=r["calf"][:1]).clamp(min=0)      # [T, N] new contacts per step
+    a = torch.stack(actions)                                                         # [T, N, 12]
+    a_change = torch.diff(a, dim=0, prepend=a[:1]).norm(dim=-1)                      # [T, N] ||a_t - a_{t-1}||
     tread = torch.remainder(x - sc.tile.start_offset, sc.tile.step_run)              # [T, N] m past the last riser
     print(path, label, f"success {float(out['per_robot']['success'].float().mean()):.3f}")
     print(f"  stalled share of course steps {float(stalled.sum() / on.sum()):.3f}")
@@ -62,7 +71,7 @@ for path in sys.argv[1:]:
               f"feet in contact {quantiles(contacts[m])}  highest foot [m] {quantiles(top_h[m])}, a front one "
               f"{float((top_foot[m] < 2).float().mean()):.2f}  "
               f"new calf contacts/s {float(calf_new[m].float().mean() / dt):.2f}  "
-              f"base past the last riser [m] {quantiles(tread[m])}")
+              f"base past the last riser [m] {quantiles(tread[m])}  ||a_t - a_t-1|| {quantiles(a_change[m])}")
     lengths = stall_lengths(stalled, dt)
     print(f"  stalls: {len(lengths)} ({len(lengths) / stalled.shape[1]:.2f} per robot), length q10/50/90 [s] "
           f"{quantiles(lengths)}, share of stalled time in stalls over 1 s "
