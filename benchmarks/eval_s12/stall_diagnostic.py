@@ -14,6 +14,7 @@ import sys
 
 import torch
 
+from dwqpp.evaluation import metrics as M
 from dwqpp.evaluation import scenarios as S
 from dwqpp.evaluation.runner import checkpoint_policy, run_scenario
 from dwqpp.training.checkpoint import read_policy
@@ -52,11 +53,10 @@ for path in sys.argv[1:]:
 
     out = run_scenario(cfg, recorded, sc, num_robots=256, seed=0, keep_records=True)
     r = out["records"]
-    dt = 0.02
+    dt = cfg.env.physics.control_dt                                                  # [s] per record step
     x, term = r["x"], r["term"]                                                      # [T, N]
     v, v_hat = r["v"][..., 0], r["v_hat"][..., 0]                                    # [T, N]
-    alive = ~(term.cumsum(0) > 0)
-    on = (x > sc.tile.start_offset) & (x < sc.goal_x) & alive                        # [T, N]
+    on = M.alive_mask(term) & (x >= sc.tile.start_offset) & (x < sc.goal_x)          # [T, N] as M.stall_share
     stalled, moving = on & (v < 0.1), on & (v >= 0.1)
     contacts = r["foot_contact"].sum(-1)                                             # [T, N]
     top_h, top_foot = r["foot_h"].max(-1)                                            # [T, N] highest foot, its index
