@@ -490,6 +490,8 @@ class QuadrupedEnv(EnvBase):
             "collision": lambda: R.cost_collision((calf.sum(-1) + thigh.sum(-1)).float()),
             "feet_air_time": lambda: R.reward_feet_air_time(self._air_time_at_touchdown, self._first_contact,
                                                             self.commands[:, :2].norm(dim=-1) > 0.1),
+            "feet_air_excess": lambda: R.cost_feet_air_excess(self.air_time, self.commands[:, :2].norm(dim=-1) > 0.1,
+                                                              cfg.rewards.feet_air_limit),
             "style_joint_torque": lambda: R.cost_joint_torque(tau),
             "style_joint_vel": lambda: R.cost_joint_vel(qd),
             "style_joint_acc": lambda: R.cost_joint_acc(qdd),

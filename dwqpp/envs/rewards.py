@@ -138,13 +138,25 @@ def reward_feet_air_time(air_time: Tensor, first_contact: Tensor, moving: Tensor
     return ((air_time - target) * first_contact.float()).sum(-1) * moving.float()
 
 
+def cost_feet_air_excess(air_time: Tensor, moving: Tensor, limit: float) -> Tensor:
+    """sum_f max(0, t_air,f - limit) while commanded to move [s]: a foot held in the air past ``limit`` pays a cost
+    that grows with the hold (not in DreamWaQ). [N, 4], [N] bool -> [N].
+
+    ``air_time`` is each foot's time since it left the ground (0 in contact). A still foot pays no clearance cost,
+    so a policy that freezes on three feet with a front foot up at the clearance target loses only tracking reward,
+    which a local change of action cannot recover; this cost falls with any action that brings the foot down
+    earlier (session 13; RewardCfg.feet_air_excess, feet_air_limit).
+    """
+    return (air_time - limit).clamp(min=0.0).sum(-1) * moving.float()
+
+
 def cost_collision(count: Tensor) -> Tensor:
     """Number of thigh and calf geoms touching the terrain. [N] -> [N]."""
     return count
 
 
 _SETTINGS = ("foot_clearance_target", "foot_clearance_lookahead", "foot_clearance_speed_cap",
-             "only_positive")                                                      # RewardCfg fields, not weights
+             "feet_air_limit", "only_positive")                                    # RewardCfg fields, not weights
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -167,6 +179,7 @@ class RewardCfg:
     termination: float = 0.0                     # once, on a fall (not on a time-out), x dt; not in DreamWaQ's table:
                                                  # with unclipped totals below 0 it keeps falling from paying
     feet_air_time: float = 0.0                   # legged_gym's stepping reward, not in DreamWaQ's table
+    feet_air_excess: float = 0.0                 # cost_feet_air_excess: a foot held up too long (not in DreamWaQ)
     # reward curriculum (Eq. 15): initial weights w_0 of the annealed style terms (paper Table: initial weight)
     style_joint_torque: float = -5e-6
     style_joint_vel: float = -6e-6
@@ -179,6 +192,7 @@ class RewardCfg:
                                                  # (lookahead_points; 0 = DreamWaQ's term)
     foot_clearance_speed_cap: float = 0.0        # > 0: the clearance cost's foot-speed factor is capped here [m/s]
                                                  # (0 = DreamWaQ's, proportional to the speed)
+    feet_air_limit: float = 0.5                  # [s] air time past which feet_air_excess charges
     only_positive: bool = True                   # clip the total at 0 (legged_gym default): with negative totals
                                                  # and terminations, falling early would pay
 
@@ -198,6 +212,8 @@ class RewardCfg:
         if not (0.0 <= self.foot_clearance_speed_cap <= 5.0):
             raise ValueError(f"foot_clearance_speed_cap must be in [0, 5] m/s (0 = off), "
                              f"got {self.foot_clearance_speed_cap}")
+        if not (0.0 < self.feet_air_limit <= 5.0):
+            raise ValueError(f"feet_air_limit must be in (0, 5] s, got {self.feet_air_limit}")
 
     @property
     def term_names(self) -> tuple[str, ...]:

@@ -248,6 +248,29 @@ def test_reward_term_means_add_up_to_the_reward() -> None:
     assert all(math.isnan(v) for v in env.pop_reward_terms().values())   # reset by the call
 
 
+def test_feet_air_excess_term_charges_feet_held_up_while_commanded_to_move() -> None:
+    """Two robots dropped from 0.3 m above their start (all feet in the air for several steps), one commanded to
+    walk, one to stand: the env's weighted term is cost_feet_air_excess of its own air times and commands, and
+    only the walking robot pays."""
+    w, limit = -1.0, 0.03
+    env = small_env(2, camera=False, rewards=R.RewardCfg(feet_air_excess=w, feet_air_limit=limit,
+                                                         only_positive=False))
+    env.reset()
+    qpos, qvel = env.sim.qpos().clone(), torch.zeros_like(env.sim.qvel())
+    qpos[:, 2] += 0.3
+    env.sim.reset(torch.arange(2), qpos, qvel)
+    env.commands[:] = torch.tensor([[0.8, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    env.pop_reward_terms()
+    expected = []
+    for _ in range(5):
+        env._step(TensorDict({"action": torch.zeros(2, 12)}, batch_size=[2]))
+        expected.append(R.cost_feet_air_excess(env.air_time, torch.tensor([True, False]), limit))   # [2]
+    assert env.air_time[0].min() > limit                                     # the feet were up long enough
+    want = w * env.dt * torch.stack(expected).mean(0)                        # [2] per robot, x dt
+    assert want[0] < 0 and want[1] == 0
+    assert abs(env.pop_reward_terms()["feet_air_excess"] - float(want.mean())) < 1e-7
+
+
 def test_curriculum_asks_for_the_distance_of_the_time_an_episode_was_allotted() -> None:
     """The first episodes begin at a random step (staggered time-outs): a robot that walked its command over the
     shorter episode it was given keeps its level; one that walked as little over a full episode is demoted."""

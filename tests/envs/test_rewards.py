@@ -116,3 +116,35 @@ def test_reward_cfg_rejects_a_speed_cap_out_of_range_by_name():
     with pytest.raises(ValueError, match="foot_clearance_speed_cap"):
         R.RewardCfg(foot_clearance_speed_cap=-1.0)
     assert "foot_clearance_speed_cap" not in R.RewardCfg().term_names              # a setting, not a weight
+
+
+def test_feet_air_excess_hand_computed():
+    """Limit 0.5 s: a front foot up 2.0 s, a hind one 0.3 s, two in contact; commanded to move or not."""
+    air = torch.tensor([[2.0, 0.0, 0.3, 0.0], [2.0, 0.0, 0.3, 0.0]])                 # [2, 4]
+    moving = torch.tensor([True, False])
+    # robot 0: (2.0 - 0.5) + 0 + 0 (0.3 < 0.5) + 0 = 1.5; robot 1 is not commanded to move
+    assert torch.allclose(R.cost_feet_air_excess(air, moving, limit=0.5), torch.tensor([1.5, 0.0]))
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), limit=st.floats(0.05, 2.0), extra=st.floats(0.0, 1.0))
+def test_feet_air_excess_grows_with_the_hold_and_is_zero_below_the_limit(seed, limit, extra):
+    g = torch.Generator().manual_seed(seed)
+    air = torch.rand(8, 4, generator=g) * 3.0                                          # [N, 4] s
+    moving = torch.ones(8, dtype=torch.bool)
+    cost = R.cost_feet_air_excess(air, moving, limit)
+    assert (cost >= 0).all()
+    assert torch.equal(R.cost_feet_air_excess(air.clamp(max=limit), moving, limit), torch.zeros(8))
+    longer = R.cost_feet_air_excess(air + extra, moving, limit)                        # every foot held longer
+    assert (longer >= cost).all()
+    assert (longer <= cost + 4 * extra + 1e-5).all()                                  # 1 per foot per second
+    assert torch.equal(R.cost_feet_air_excess(air, ~moving, limit), torch.zeros(8))
+
+
+def test_reward_cfg_rejects_a_feet_air_limit_out_of_range_by_name():
+    with pytest.raises(ValueError, match="feet_air_limit"):
+        R.RewardCfg(feet_air_limit=0.0)
+    with pytest.raises(ValueError, match="feet_air_excess"):
+        R.RewardCfg(feet_air_excess=1.0)                                               # a cost: weight <= 0
+    assert "feet_air_limit" not in R.RewardCfg().term_names                         # a setting, not a weight
+    assert "feet_air_excess" in R.RewardCfg().term_names
