@@ -145,7 +145,8 @@ def cost_feet_air_excess(air_time: Tensor, moving: Tensor, limit: float) -> Tens
     ``air_time`` is each foot's time since it left the ground (0 in contact). A still foot pays no clearance cost,
     so a policy that freezes on three feet with a front foot up at the clearance target loses only tracking reward,
     which a local change of action cannot recover; this cost falls with any action that brings the foot down
-    earlier (session 13; RewardCfg.feet_air_excess, feet_air_limit).
+    earlier (RewardCfg.feet_air_excess, feet_air_limit). Measured (session 13, checkpoints/HISTORY.md): at -1.0
+    with a 0.5 s limit it moved the freeze (feet down, base just past the riser) rather than removing it.
     """
     return (air_time - limit).clamp(min=0.0).sum(-1) * moving.float()
 
