@@ -5,14 +5,7 @@
 set -e
 cd /work/main && . .venv/bin/activate
 export MUJOCO_GL=egl
-while pgrep -f "out-dir runs/v12 " > /dev/null; do sleep 10; done
-files=(); names=()
-for f in runs/v12/checkpoint_it0*.pt runs/v12/checkpoint.pt; do
-  it=$(python -c "import torch,sys;print(torch.load(sys.argv[1],weights_only=False)['iteration'])" "$f" 2>/dev/null)
-  files+=("$f"); names+=("v12_${it}")
-done
-python recipes/evaluate.py "${files[@]}" --names "${names[@]}" --weights ema \
-  --sets stairs_10 --robots 256 --torch-threads 2 --out-dir runs/s13/steps_v12
+benchmarks/eval_kept.sh v12 runs/s13/steps_v12
 python recipes/evaluate.py runs/v11/checkpoint.pt runs/v12/checkpoint.pt checkpoints/dreamwaqpp_lr3e-4/checkpoint.pt \
   checkpoints/dreamwaq_blind_lr3e-4/checkpoint.pt --names v11_final v12_final v8_final blind_lr3e-4 \
   --sets locomotion stairs_10_15 --robots 256 --torch-threads 2 --out-dir runs/s13/final
