@@ -472,6 +472,7 @@ class QuadrupedEnv(EnvBase):
         foot_h = R.foot_clearance_height(feet, foot_vel[..., :2], self.terrain_height,
                                          cfg.rewards.foot_clearance_lookahead)         # [N, 4]
         a, a1, a2 = self.actions, self.last_actions, self.last_actions2
+        moving = self.commands[:, :2].norm(dim=-1) > 0.1                              # [N] commanded to walk
         values = {
             "lin_vel_tracking": lambda: R.reward_lin_vel_tracking(self.commands[:, :2], v[:, :2]),
             "ang_vel_tracking": lambda: R.reward_ang_vel_tracking(self.commands[:, 2], omega[:, 2]),
@@ -488,10 +489,8 @@ class QuadrupedEnv(EnvBase):
             "smoothness": lambda: R.cost_smoothness(a, a1, a2),
             "power_distribution": lambda: R.cost_power_distribution(tau, qd),
             "collision": lambda: R.cost_collision((calf.sum(-1) + thigh.sum(-1)).float()),
-            "feet_air_time": lambda: R.reward_feet_air_time(self._air_time_at_touchdown, self._first_contact,
-                                                            self.commands[:, :2].norm(dim=-1) > 0.1),
-            "feet_air_excess": lambda: R.cost_feet_air_excess(self.air_time, self.commands[:, :2].norm(dim=-1) > 0.1,
-                                                              cfg.rewards.feet_air_limit),
+            "feet_air_time": lambda: R.reward_feet_air_time(self._air_time_at_touchdown, self._first_contact, moving),
+            "feet_air_excess": lambda: R.cost_feet_air_excess(self.air_time, moving, cfg.rewards.feet_air_limit),
             "style_joint_torque": lambda: R.cost_joint_torque(tau),
             "style_joint_vel": lambda: R.cost_joint_vel(qd),
             "style_joint_acc": lambda: R.cost_joint_acc(qdd),
