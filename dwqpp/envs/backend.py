@@ -18,6 +18,15 @@ from torch import Tensor
 from dwqpp.envs.scene import TERRAIN_GROUP, SceneIndex
 
 
+def _f32(a: np.ndarray) -> Tensor:
+    """A float32 copy of a (float64) MuJoCo array as a tensor.
+
+    NumPy casts: ``Batch.bind`` views of derived fields (``xpos``, ``sensordata``, ...) are read-only, which
+    ``torch.from_numpy`` warns about, and the cast is single-threaded, so it does not wait on busy cores.
+    """
+    return torch.from_numpy(a.astype(np.float32))
+
+
 class SimBackend(Protocol):
     """What the quadruped task needs from a simulator. All tensors are float32 on ``device``, rows = robots."""
 
@@ -118,8 +127,8 @@ class MujocoBatchBackend:
         blown |= ~np.isfinite(self._qpos).all(1) | ~np.isfinite(self._qvel).all(1)
         if blown.any():
             self._expected_time[blown] = self._time[blown]
-        qpos = torch.from_numpy(rec["qpos"]).to(torch.float32)              # [N, S, nq]
-        qvel = torch.from_numpy(rec["qvel"]).to(torch.float32)              # [N, S, nv]
+        qpos = _f32(rec["qpos"])                                            # [N, S, nq]
+        qvel = _f32(rec["qvel"])                                            # [N, S, nv]
         return qpos, qvel, torch.from_numpy(blown)
 
     def reset(self, ids: Tensor, qpos: Tensor, qvel: Tensor) -> None:
@@ -163,25 +172,25 @@ class MujocoBatchBackend:
 
     # ---- readouts ------------------------------------------------------------------------------------------------
     def qpos(self) -> Tensor:
-        return torch.from_numpy(self._qpos).to(torch.float32)
+        return _f32(self._qpos)
 
     def qvel(self) -> Tensor:
-        return torch.from_numpy(self._qvel).to(torch.float32)
+        return _f32(self._qvel)
 
     def site_pos(self) -> Tensor:
-        return torch.from_numpy(self._site_xpos).to(torch.float32)         # [N, nsite, 3]
+        return _f32(self._site_xpos)                                       # [N, nsite, 3]
 
     def body_pos(self) -> Tensor:
-        return torch.from_numpy(self._xpos).to(torch.float32)              # [N, nbody, 3]
+        return _f32(self._xpos)                                            # [N, nbody, 3]
 
     def site_mat(self, site: int) -> Tensor:
-        return torch.from_numpy(self._site_xmat[:, site]).to(torch.float32).reshape(-1, 3, 3)
+        return _f32(self._site_xmat[:, site]).reshape(-1, 3, 3)
 
     def sensordata(self) -> Tensor:
-        return torch.from_numpy(self._sensordata).to(torch.float32)
+        return _f32(self._sensordata)
 
     def actuator_force(self) -> Tensor:
-        return torch.from_numpy(self._act_force[:, self.index.actuators]).to(torch.float32)
+        return _f32(self._act_force[:, self.index.actuators])
 
     def cast_rays(self, ids: Tensor, origins: Tensor, dirs: Tensor) -> Tensor:
         """Distances [n, R] along unit ``dirs`` [n, R, 3] from ``origins`` [n, R, 3] to the terrain, -1 for a miss."""
@@ -189,4 +198,4 @@ class MujocoBatchBackend:
             origins.to(torch.float64).numpy(), dirs.to(torch.float64).numpy(), geomgroup=self._geomgroup,
             ids=ids.numpy(),
         )
-        return torch.from_numpy(dist).to(torch.float32)
+        return _f32(dist)

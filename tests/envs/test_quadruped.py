@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import mujoco
 import numpy as np
@@ -46,6 +47,20 @@ def test_partial_reset_touches_only_masked_rows() -> None:
     assert torch.equal(env.episode_step[~mask[:, 0]], steps_before[~mask[:, 0]])
     assert torch.equal(env.sim.qpos()[~mask[:, 0]], qpos_before[~mask[:, 0]])
     check_env_specs(env)      # and the specs still hold after a partial reset
+
+
+def test_readouts_are_float32_copies_without_a_numpy_warning() -> None:
+    env = small_env(2)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                       # torch.from_numpy on a read-only view warns
+        td = env.reset()
+        env.rand_step(td)
+        outs = [env.sim.qpos(), env.sim.qvel(), env.sim.site_pos(), env.sim.body_pos(), env.sim.sensordata(),
+                env.sim.actuator_force(), env.sim.site_mat(0)]
+    assert all(t.dtype == torch.float32 for t in outs)
+    xpos = env.sim.body_pos()
+    xpos += 1.0                                              # a copy: writing it leaves the simulation alone
+    assert not torch.equal(env.sim.body_pos(), xpos)
 
 
 def test_zero_action_stands_at_every_randomization_extreme() -> None:
