@@ -101,6 +101,11 @@ def ray_init_config(cfg: TrainCfg) -> dict[str, Any]:
             "num_cpus": max(os.cpu_count() or 1, cfg.ray_workers)}   # each worker reserves 1 CPU: never left pending
 
 
+# The policies are stateless (the implicit-memory LSTM starts from zero every step): no InitTracker ("is_init") or
+# primer is appended to the env. TorchRL 0.14 warns that 0.15 will append an InitTracker by default otherwise.
+NO_POLICY_TRANSFORMS = {"auto_register_policy_transforms": False}
+
+
 def make_collector(cfg: TrainCfg, env: EnvBase | None, policy: TensorDictModuleBase, *,
                    reward_weights: dict[str, float] | None = None) -> BaseCollector:
     """The collector named by ``cfg.collector``; yields [N, T] batches of ``cfg.frames_per_iteration`` frames.
@@ -115,7 +120,8 @@ def make_collector(cfg: TrainCfg, env: EnvBase | None, policy: TensorDictModuleB
     if cfg.collector == "local":
         if env is None:
             raise ValueError('collector="local" steps the learner\'s env; got env=None')
-        return Collector(env, policy, frames_per_batch=cfg.frames_per_iteration, total_frames=-1)
+        return Collector(env, policy, frames_per_batch=cfg.frames_per_iteration, total_frames=-1,
+                         **NO_POLICY_TRANSFORMS)
     if importlib.util.find_spec("ray") is None:
         raise ImportError('collector="ray" needs Ray, an optional extra: pip install -e ".[distributed]"')
     wcfg = worker_cfg(cfg)
@@ -132,7 +138,7 @@ def make_collector(cfg: TrainCfg, env: EnvBase | None, policy: TensorDictModuleB
             collector_class=WorkerCollector,
             # one dict per worker: RayCollector repeats a single dict W times and writes each worker's
             # policy_factory into it, so with one shared dict every worker would get the last worker's factory
-            collector_kwargs=[{} for _ in seeds],
+            collector_kwargs=[dict(NO_POLICY_TRANSFORMS) for _ in seeds],
             sync=True,
             postproc=flatten_workers,
             ray_init_config=ray_init_config(cfg),

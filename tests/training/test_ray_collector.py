@@ -22,7 +22,7 @@ from torchrl.collectors import Collector
 
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
 from dwqpp.training.build import make_agent, make_env
-from dwqpp.training.collect import make_collector, sync_collector, worker_seed
+from dwqpp.training.collect import NO_POLICY_TRANSFORMS, make_collector, sync_collector, worker_seed
 from dwqpp.training.config import TrainCfg, smoke_preset
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -74,7 +74,7 @@ def test_two_ray_workers_match_two_local_collectors(ray_runtime: None) -> None:
     for i in range(W):
         env = make_env(wcfg, seed=worker_seed(cfg, i))
         local = Collector(env, make_agent(wcfg, seed=worker_seed(cfg, i)).rollout_policy,
-                          frames_per_batch=(N // W) * T, total_frames=-1)
+                          frames_per_batch=(N // W) * T, total_frames=-1, **NO_POLICY_TRANSFORMS)
         it = iter(local)
         w1.to_module(local.policy)
         env.base_env.set_reward_weights(r1)
