@@ -21,9 +21,12 @@ from dwqpp.envs.scene import TERRAIN_GROUP, SceneIndex
 def _f32(a: np.ndarray) -> Tensor:
     """A float32 copy of a (float64) MuJoCo array as a tensor.
 
-    NumPy casts: ``Batch.bind`` views of derived fields (``xpos``, ``sensordata``, ...) are read-only, which
-    ``torch.from_numpy`` warns about, and the cast is single-threaded, so it does not wait on busy cores.
+    ``Batch.bind``'s views of derived fields (``xpos``, ``sensordata``, ...) are read-only, which ``torch.from_numpy``
+    warns about: NumPy casts those. Writable arrays (the state, the rollout records) keep torch's cast, as before.
+    The env step costs the same either way within noise (``benchmarks/eval_s14/readout_cast.py``, N = 1024).
     """
+    if a.flags.writeable:
+        return torch.from_numpy(a).to(torch.float32)
     return torch.from_numpy(a.astype(np.float32))
 
 

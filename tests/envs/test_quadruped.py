@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import warnings
 
 import mujoco
 import numpy as np
@@ -49,14 +48,23 @@ def test_partial_reset_touches_only_masked_rows() -> None:
     check_env_specs(env)      # and the specs still hold after a partial reset
 
 
-def test_readouts_are_float32_copies_without_a_numpy_warning() -> None:
+def test_readouts_are_float32_copies_and_never_wrap_a_read_only_array(monkeypatch: pytest.MonkeyPatch) -> None:
+    """torch.from_numpy on Batch.bind's read-only views warns (once per process, so the wrapped arrays are checked
+    instead of the warning)."""
     env = small_env(2)
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")                       # torch.from_numpy on a read-only view warns
-        td = env.reset()
-        env.rand_step(td)
-        outs = [env.sim.qpos(), env.sim.qvel(), env.sim.site_pos(), env.sim.body_pos(), env.sim.sensordata(),
-                env.sim.actuator_force(), env.sim.site_mat(0)]
+    wrapped: list[bool] = []
+    from_numpy = torch.from_numpy
+
+    def checked(a: np.ndarray) -> torch.Tensor:
+        wrapped.append(a.flags.writeable)
+        return from_numpy(a)
+
+    monkeypatch.setattr(torch, "from_numpy", checked)
+    td = env.reset()
+    env.rand_step(td)
+    outs = [env.sim.qpos(), env.sim.qvel(), env.sim.site_pos(), env.sim.body_pos(), env.sim.sensordata(),
+            env.sim.actuator_force(), env.sim.site_mat(0)]
+    assert wrapped and all(wrapped)
     assert all(t.dtype == torch.float32 for t in outs)
     xpos = env.sim.body_pos()
     xpos += 1.0                                              # a copy: writing it leaves the simulation alone
