@@ -44,6 +44,8 @@ def test_recipe_tiny_budget_finite_losses(tmp_path: Path, script: str, extra: li
         assert r["skipped_updates"] == 0
     ckpt = torch.load(out / "checkpoint.pt", weights_only=False)
     assert ckpt["iteration"] == 3
+    init_std = ckpt["config"]["actor_critic"]["init_std"]
+    assert abs(rows[0]["action_std"] - init_std) < 1e-6        # the first rollout acts with the initial std
 
 
 def test_tiny_budget_learns_measurably(tmp_path: Path) -> None:

@@ -68,7 +68,9 @@ def load_checkpoint(path: Path, trainer: Trainer) -> None:
     state = torch.load(path, map_location="cpu", weights_only=False)
     if state.get("format") != FORMAT_VERSION:
         raise ValueError(f"{path}: checkpoint format {state.get('format')} != {FORMAT_VERSION}")
+    configured = {k: v.clone() for k, v in trainer.loss.state_dict().items() if k in CONFIG_BUFFERS}
     trainer.loss.load_state_dict(state["model"])
+    _keep_configured_coefficients(trainer, configured, state["model"], path)
     if trainer.average is not None:      # an average turned on at this resume starts at the checkpoint's weights
         trainer.average.load_state_dict(state.get("model_ema", state["model"]))
     elif "model_ema" in state:
@@ -102,6 +104,25 @@ def load_checkpoint(path: Path, trainer: Trainer) -> None:
     trainer.iteration = state["iteration"]
     trainer.frames = state["frames"]
     trainer.wall = state["wall_s"]
+
+
+# TorchRL's ClipPPOLoss keeps its coefficients as buffers, so they are in the state dict: loaded as they are, a
+# checkpoint's values would silently override the resuming command line (--loss.ppo.entropy-coeff 0 trained with
+# 0.01 until session 16 noticed). They are configuration, not state: the config's values are kept.
+CONFIG_BUFFERS = ("ppo.entropy_coeff", "ppo.critic_coeff", "ppo.clip_epsilon", "ppo.clip_value")
+
+
+def _keep_configured_coefficients(trainer: Trainer, configured: dict[str, torch.Tensor], saved: dict,
+                                  path: Path) -> None:
+    """Put the config's loss coefficients back after loading a checkpoint; warn where the checkpoint's differ."""
+    own = trainer.loss.state_dict(keep_vars=True)
+    for key, value in configured.items():
+        old = saved.get(key)
+        if old is not None and not torch.equal(old.to(value.device), value):
+            warnings.warn(f"loss.{key} is {value.item():g} here and was {old.item():g} in {path}: this run uses "
+                          f"{value.item():g}", stacklevel=3)
+        with torch.no_grad():
+            own[key].copy_(value)
 
 
 WEIGHTS = ("auto", "raw", "ema")

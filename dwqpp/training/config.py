@@ -105,6 +105,8 @@ class TrainCfg:
     checkpoint_every: int = 25       # iterations between checkpoints (the last one is always written)
     keep_every: int = 0              # keep checkpoint_it{iteration:05d}.pt every this many iterations; 0 = none
                                      # (the checkpoints of one run, to measure their spread)
+    keep_at_end: bool = False        # also keep checkpoint_it{iteration:05d}.pt when this call ends (iterations or
+                                     # max_minutes reached): a phase's end, to branch other runs from it later
     resume: bool = False             # continue from out_dir/checkpoint.pt
     torch_threads: int = 0           # torch intra-op threads (0 = torch's default, one per core): the PPO update and
                                      # the env's tensor glue; physics uses MuJoCo's own threads between them

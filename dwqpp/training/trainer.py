@@ -37,7 +37,7 @@ METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_r
            "loss_objective", "loss_critic", "loss_entropy", "loss_estimation", "loss_vae_p", "loss_vae_e",
            "loss_contrastive", "loss_versatility", "recon_p", "recon_e", "kl_approx", "kl_gauss", "skipped_updates",
            "estimation_rmse", "kl_p", "kl_p_active", "kl_e", "kl_e_active", "box_overflow", "kl_max", "kl_stop",
-           "action_clipped")
+           "action_clipped", "action_std")
 
 
 class Trainer:
@@ -109,7 +109,8 @@ class Trainer:
                     on_iteration(row)
                 done = self.iteration >= cfg.iterations
                 out_of_time = cfg.max_minutes > 0 and self.wall > 60 * cfg.max_minutes
-                keep = cfg.keep_every > 0 and self.iteration % cfg.keep_every == 0
+                keep = (cfg.keep_every > 0 and self.iteration % cfg.keep_every == 0) or (
+                    cfg.keep_at_end and (done or out_of_time))
                 if done or out_of_time or keep or self.iteration % cfg.checkpoint_every == 0:
                     save_checkpoint(self.out / "checkpoint.pt", self)
                 if keep:
@@ -234,6 +235,8 @@ class Trainer:
             "box_overflow": float((nxt["info", "box_overflow"][:, -1] > 0).float().mean()),
             # share of the joint actions of the rollout clamped by env.action_clip (~1e-5 in a healthy run)
             "action_clipped": float(nxt["info", "action_clipped"].mean()),
+            # the policy's exploration std, mean over robots, steps and joints (entropy = sum log std + const)
+            "action_std": float(batch["scale"].mean()) if "scale" in batch.keys() else float("nan"),
             "_returns": returns,
         }
 

@@ -151,6 +151,16 @@ def test_keep_every_keeps_numbered_copies(tmp_path: Path) -> None:
         "checkpoint.prev.pt", "checkpoint.pt", "checkpoint_it00002.pt"]
 
 
+def test_keep_at_end_keeps_the_last_checkpoint_of_a_call(tmp_path: Path) -> None:
+    cfg = dataclasses.replace(tiny_cfg(tmp_path / "end"), iterations=2, checkpoint_every=25, keep_at_end=True)
+    Trainer(cfg).run()
+    Trainer(dataclasses.replace(cfg, iterations=3, resume=True)).run()          # a second phase of the same run
+    assert sorted(p.name for p in (tmp_path / "end").glob("checkpoint_it*.pt")) == [
+        "checkpoint_it00002.pt", "checkpoint_it00003.pt"]
+    kept = torch.load(tmp_path / "end" / "checkpoint_it00002.pt", weights_only=False)
+    assert kept["iteration"] == 2
+
+
 def test_average_checkpoints_is_the_mean_of_the_iterates(tmp_path: Path) -> None:
     cfg = dataclasses.replace(tiny_cfg(tmp_path / "avg", ema_decay=0.5), iterations=2, checkpoint_every=1,
                               keep_every=1)

@@ -125,3 +125,33 @@ def test_old_config_keeps_unclamped_actions() -> None:
     object.__delattr__(cfg.env, "action_clip")             # what unpickling a pre-session-10 QuadrupedCfg gives
     assert _upgrade_config(cfg).env.action_clip == 0.0
     assert _upgrade_config(TrainCfg()).env.action_clip == 10.0
+
+
+def test_resume_uses_the_configured_loss_coefficients(tmp_path) -> None:
+    """ClipPPOLoss keeps its coefficients as buffers (in the state dict); a resume with other values trains with
+    those (session 16: --loss.ppo.entropy-coeff 0 at a resume had trained with the checkpoint's 0.01), warned."""
+    import dataclasses
+    import warnings
+
+    import pytest
+
+    from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
+    from dwqpp.training.config import smoke_preset
+    from dwqpp.training.trainer import Trainer
+
+    base = smoke_preset()
+    cfg = dataclasses.replace(base, env=dataclasses.replace(base.env, num_envs=8, nthread=1), torch_threads=1,
+                              out_dir=str(tmp_path / "run"))
+    save_checkpoint(tmp_path / "checkpoint.pt", Trainer(cfg))
+    ppo = dataclasses.replace(cfg.loss.ppo, entropy_coeff=0.0, clip_epsilon=0.1)
+    changed = Trainer(dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, ppo=ppo)))
+    with pytest.warns(UserWarning, match=r"loss.ppo.entropy_coeff is 0 here and was 0.01"):
+        load_checkpoint(tmp_path / "checkpoint.pt", changed)
+    assert float(changed.loss.ppo.entropy_coeff) == 0.0
+    assert float(changed.loss.ppo.clip_epsilon) == pytest.approx(0.1)
+    assert float(changed.loss.ppo.clip_value) == pytest.approx(0.1)        # clip_value=True: the ratio's epsilon
+    same = Trainer(cfg)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")                                     # nothing changed: nothing to say
+        load_checkpoint(tmp_path / "checkpoint.pt", same)
+    assert float(same.loss.ppo.entropy_coeff) == pytest.approx(cfg.loss.ppo.entropy_coeff)
