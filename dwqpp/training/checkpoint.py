@@ -94,6 +94,9 @@ def load_checkpoint(path: Path, trainer: Trainer) -> None:
     # and counting on from the saved ones gave episodes of up to 1,300 steps (the limit is 1,000) right after each
     # restart, in the logged lengths and in the returns AdaBoot reads (Eq. 7). Older checkpoints still hold them.
     gens = _generators(trainer)
+    if not state["generators"]:     # a reseeded branch (dwqpp.training.branch --reseed)
+        warnings.warn(f"{path}: no generator states saved (a reseeded branch); the random draws start from seed "
+                      f"{trainer.cfg.seed}", stacklevel=2)
     for k, s in state["generators"].items():
         if k in gens:
             try:
