@@ -14,6 +14,8 @@ cd /work/main || exit 1
 f=$(printf "runs/%s/checkpoint_it%05d.pt" "$run" "$stop")
 until [ -f "$f" ]; do sleep 5; done
 sleep 5                                         # the kept copy is written after checkpoint.pt
-for p in "$@"; do pkill -f "$p"; done
+for p in "$@"; do                               # not this script, whose own command line holds the PATTERNs
+  for pid in $(pgrep -f "$p"); do [ "$pid" = $$ ] || kill "$pid" 2>/dev/null; done
+done
 pkill -f "out-dir runs/$run "
 exec "$(dirname "$0")/eval_kept.sh" "$run" "$out" "$from"
