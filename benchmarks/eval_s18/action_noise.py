@@ -33,8 +33,8 @@ sc = S.linear_stairs(0.10)
 print("checkpoint | weights | factor f | success [%] | falls [%] | stalled on the course [%] | mean policy std")
 for path in args.checkpoints:
     state, cfg, label = read_policy(path, "ema")
+    policy = checkpoint_policy(cfg, state)                                   # deterministic: one per checkpoint
     for f in args.factors:
-        policy = checkpoint_policy(cfg, state)
         gen = torch.Generator().manual_seed(args.seed + 1234)
         stds: list[float] = []
 

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import torch
 
+from dwqpp.training.checkpoint import save_state
+
 
 def branch_checkpoint(src: Path, out_dir: Path, *, reseed: bool = False) -> Path:
     """Write ``out_dir/checkpoint.pt`` from ``src`` (generator states emptied if ``reseed``); return its path."""
@@ -32,9 +34,7 @@ def branch_checkpoint(src: Path, out_dir: Path, *, reseed: bool = False) -> Path
     out_dir.mkdir(parents=True, exist_ok=True)
     if reseed:
         state["generators"] = {}
-    tmp = dst.with_suffix(".pt.tmp")
-    torch.save(state, tmp)
-    tmp.replace(dst)
+    save_state(state, dst)
     metrics = src.parent / "metrics.csv"
     if metrics.is_file():
         shutil.copyfile(metrics, out_dir / "metrics.csv")

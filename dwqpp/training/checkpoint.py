@@ -51,10 +51,20 @@ def save_checkpoint(path: Path, trainer: Trainer) -> None:
         "config": dataclasses.asdict(trainer.cfg),     # readable copy
         "config_obj": trainer.cfg,                       # the frozen dataclass itself (pickled)
     }
+    save_state(state, path, keep_previous=True)
+
+
+def save_state(state: dict, path: Path, *, keep_previous: bool = False) -> None:
+    """``torch.save`` to ``path`` atomically (a temp file, then ``os.replace``).
+
+    ``keep_previous``: a file already at ``path`` survives as :func:`previous_checkpoint` (``checkpoint.prev.pt``),
+    so a run that diverged in its last iterations (finite, so not refused by :func:`save_checkpoint`) can still be
+    rolled back.
+    """
     tmp = path.with_suffix(path.suffix + ".tmp")
     torch.save(state, tmp)
-    if path.exists():   # the one before survives as checkpoint.prev.pt: a run that diverged in its last iterations
-        os.replace(path, previous_checkpoint(path))   # (finite, so not refused above) can still be rolled back
+    if keep_previous and path.exists():
+        os.replace(path, previous_checkpoint(path))
     os.replace(tmp, path)
 
 
