@@ -26,6 +26,7 @@ class ActorCriticCfg:
     actor_hidden: tuple[int, ...] = (512, 256, 128)
     critic_hidden: tuple[int, ...] = (512, 256, 128)
     init_std: float = 1.0  # initial action std exp(log_std)
+    max_std: float = 0.0   # > 0: the action std is min(exp(log_std), max_std) (not in the paper; 0 = no cap)
     proprio_dim: int = 45  # D
     velocity_dim: int = 3  # v
     num_actions: int = 12  # A
@@ -37,6 +38,8 @@ class ActorCriticCfg:
                 raise ValueError(f"{name} must be a tuple of widths >= 1, got {widths!r}")
         if not (self.init_std > 0.0 and math.isfinite(self.init_std)):
             raise ValueError(f"init_std must be > 0, got {self.init_std}")
+        if not (0.0 <= self.max_std <= 10.0):
+            raise ValueError(f"max_std must be in [0, 10] (0 = no cap), got {self.max_std}")
         for name in ("proprio_dim", "velocity_dim", "num_actions"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -55,14 +58,23 @@ class Actor(nn.Module):
         self.net = MLP(cfg.proprio_dim + cfg.velocity_dim + latent_dim, cfg.actor_hidden, cfg.num_actions)
         self.log_std = nn.Parameter(torch.full((cfg.num_actions,), math.log(cfg.init_std)))
         self.latent_dim = latent_dim
+        self.max_std = cfg.max_std
 
     def forward(self, proprio: Tensor, v: Tensor, z: Tensor) -> Tensor:
         """proprio [N, 45], v [N, 3], z [N, Z] -> action mean (loc) [N, 12]."""
         return self.net(torch.cat([proprio, v, z], dim=-1))
 
     def scale(self, loc: Tensor) -> Tensor:
-        """State-independent std exp(log_std) broadcast to ``loc`` [N, 12]."""
-        return self.log_std.exp().expand_as(loc)
+        """State-independent std exp(log_std) broadcast to ``loc`` [N, 12], capped at ``max_std`` when set.
+
+        The cap (``ActorCriticCfg.max_std``, not in the paper) bounds the exploration noise from above: the evaluated
+        policy acts with the mean, and a policy trained under large noise can rely on it (session 19, README).
+        A capped joint's log_std gets no gradient while it stays above the cap.
+        """
+        std = self.log_std.exp()                                                         # [12]
+        if self.max_std > 0.0:
+            std = std.clamp(max=self.max_std)
+        return std.expand_as(loc)
 
 
 class Critic(nn.Module):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import math
 
 import pytest
 import torch
@@ -43,6 +44,22 @@ def test_actor_and_critic_shapes() -> None:
     with pytest.raises(ValueError, match="height_scan"):
         critic(torch.randn(4, 30))
     assert [m.out_features for m in Actor(64).net if isinstance(m, torch.nn.Linear)] == [512, 256, 128, 12]
+
+
+def test_actor_std_cap() -> None:
+    """max_std caps exp(log_std) per joint; joints below the cap keep their std and their gradient."""
+    actor = Actor(8, ActorCriticCfg(actor_hidden=(16,), init_std=0.5, max_std=0.3))
+    with torch.no_grad():
+        actor.log_std[:6] = math.log(0.1)                                  # below the cap
+    std = actor.scale(torch.zeros(2, 12))                                  # [2, 12]
+    torch.testing.assert_close(std[:, :6], torch.full((2, 6), 0.1))
+    torch.testing.assert_close(std[:, 6:], torch.full((2, 6), 0.3))
+    std.sum().backward()
+    assert (actor.log_std.grad[:6] != 0).all() and (actor.log_std.grad[6:] == 0).all()
+    torch.testing.assert_close(Actor(8, ActorCriticCfg(init_std=0.5)).scale(torch.zeros(1, 12)),
+                               torch.full((1, 12), 0.5))                    # 0 = no cap
+    with pytest.raises(ValueError, match="max_std"):
+        ActorCriticCfg(max_std=-1.0)
 
 
 def test_bootstrap_velocity_selects_per_row() -> None:
