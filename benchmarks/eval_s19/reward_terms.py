@@ -4,7 +4,8 @@ README "What remains", lead 1: the misses on the 10 cm flight are freezes (sessi
 foot held up over the next tread). Here each checkpoint runs the protocol's scenario (10 cm flight, vx = 0.6 m/s,
 256 robots, seed 0, deterministic policy as the protocol) and, for every alive robot-step on the course (first
 riser to goal line, as ``metrics.stall_share``), records the training reward as the env pays it (the total x dt,
-clipped at 0 when ``rewards.only_positive``), its unclipped total, each weighted term, and the critic's V(s). The
+clipped at 0 when ``rewards.only_positive``, plus the once-per-fall termination cost), the unclipped sum of the
+per-step terms, each weighted term, and the critic's V(s). The
 style terms of the reward curriculum are set to their annealed weights at the checkpoint's iteration (Eq. 15), as
 training paid them. Steps are split into stalled (forward speed < 0.1 m/s) and moving; a "clip" share is the share
 of steps whose unclipped total is below 0, which the clip pays as 0. Prints per-step means (x dt, so x 50 per
@@ -12,8 +13,8 @@ second) and the terms that differ most between the two states. Then the exteroce
 |h_hat - h| over the grid cells around the front feet (x 0.1-0.3 m ahead of the base, |y| <= 0.2 m) and over the
 whole grid, for moving steps and for stalled steps split by how long the robot has stood: the memory keeps K scans
 (0.5 s at 10 Hz) and the camera's nearest ray lands 0.38 m ahead, so after 0.5 s standing no kept point lies under
-the front feet (by geometry). A diagnostic of the training signal only: the
-policy and the protocol's figures are unchanged (its success must equal evaluate.py's).
+the front feet (by geometry). A diagnostic of the training signal only: the policy and the protocol's figures are
+unchanged (its success must equal evaluate.py's).
 
     MUJOCO_GL=egl python benchmarks/eval_s19/reward_terms.py CKPT [CKPT ...]
 """

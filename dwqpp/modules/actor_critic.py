@@ -27,6 +27,7 @@ class ActorCriticCfg:
     critic_hidden: tuple[int, ...] = (512, 256, 128)
     init_std: float = 1.0  # initial action std exp(log_std)
     max_std: float = 0.0   # > 0: the action std is min(exp(log_std), max_std) (not in the paper; 0 = no cap)
+    min_std: float = 0.0   # > 0: the action std is max(exp(log_std), min_std) (not in the paper; 0 = no floor)
     proprio_dim: int = 45  # D
     velocity_dim: int = 3  # v
     num_actions: int = 12  # A
@@ -40,6 +41,10 @@ class ActorCriticCfg:
             raise ValueError(f"init_std must be > 0, got {self.init_std}")
         if not (0.0 <= self.max_std <= 10.0):
             raise ValueError(f"max_std must be in [0, 10] (0 = no cap), got {self.max_std}")
+        if not (0.0 <= self.min_std <= 10.0):
+            raise ValueError(f"min_std must be in [0, 10] (0 = no floor), got {self.min_std}")
+        if self.max_std > 0.0 and self.min_std > self.max_std:
+            raise ValueError(f"min_std ({self.min_std}) must be <= max_std ({self.max_std})")
         for name in ("proprio_dim", "velocity_dim", "num_actions"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be >= 1, got {getattr(self, name)}")
@@ -58,22 +63,23 @@ class Actor(nn.Module):
         self.net = MLP(cfg.proprio_dim + cfg.velocity_dim + latent_dim, cfg.actor_hidden, cfg.num_actions)
         self.log_std = nn.Parameter(torch.full((cfg.num_actions,), math.log(cfg.init_std)))
         self.latent_dim = latent_dim
-        self.max_std = cfg.max_std
+        self.min_std, self.max_std = cfg.min_std, cfg.max_std
 
     def forward(self, proprio: Tensor, v: Tensor, z: Tensor) -> Tensor:
         """proprio [N, 45], v [N, 3], z [N, Z] -> action mean (loc) [N, 12]."""
         return self.net(torch.cat([proprio, v, z], dim=-1))
 
     def scale(self, loc: Tensor) -> Tensor:
-        """State-independent std exp(log_std) broadcast to ``loc`` [N, 12], capped at ``max_std`` when set.
+        """State-independent std exp(log_std) broadcast to ``loc`` [N, 12], within [``min_std``, ``max_std``] when set.
 
-        The cap (``ActorCriticCfg.max_std``, not in the paper) bounds the exploration noise from above: the evaluated
-        policy acts with the mean, and a policy trained under large noise can rely on it (session 19, README).
-        A capped joint's log_std gets no gradient while it stays above the cap.
+        The bounds (``ActorCriticCfg.min_std`` / ``max_std``, not in the paper) hold the exploration noise below or
+        above a level whatever the entropy bonus and the policy gradient do to log_std (session 19, README
+        "Deviations"). A joint's log_std gets no gradient while its std is held at a bound.
         """
         std = self.log_std.exp()                                                         # [12]
-        if self.max_std > 0.0:
-            std = std.clamp(max=self.max_std)
+        if self.min_std > 0.0 or self.max_std > 0.0:
+            std = std.clamp(min=self.min_std if self.min_std > 0.0 else None,
+                            max=self.max_std if self.max_std > 0.0 else None)
         return std.expand_as(loc)
 
 

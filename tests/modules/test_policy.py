@@ -62,6 +62,22 @@ def test_actor_std_cap() -> None:
         ActorCriticCfg(max_std=-1.0)
 
 
+def test_actor_std_floor() -> None:
+    """min_std holds exp(log_std) up per joint; joints above the floor keep their std and their gradient."""
+    actor = Actor(8, ActorCriticCfg(actor_hidden=(16,), init_std=0.5, min_std=0.7))
+    with torch.no_grad():
+        actor.log_std[:6] = math.log(0.9)                                  # above the floor
+    std = actor.scale(torch.zeros(2, 12))                                  # [2, 12]
+    torch.testing.assert_close(std[:, :6], torch.full((2, 6), 0.9))
+    torch.testing.assert_close(std[:, 6:], torch.full((2, 6), 0.7))
+    std.sum().backward()
+    assert (actor.log_std.grad[:6] != 0).all() and (actor.log_std.grad[6:] == 0).all()
+    both = Actor(8, ActorCriticCfg(actor_hidden=(16,), init_std=1.0, min_std=0.2, max_std=0.4))
+    torch.testing.assert_close(both.scale(torch.zeros(1, 12)), torch.full((1, 12), 0.4))
+    with pytest.raises(ValueError, match="min_std"):
+        ActorCriticCfg(min_std=0.5, max_std=0.3)
+
+
 def test_bootstrap_velocity_selects_per_row() -> None:
     v_hat, v_true = torch.ones(3, 3, requires_grad=True), torch.zeros(3, 3)
     v = bootstrap_velocity(v_hat, v_true, torch.tensor([[True], [False], [True]]))
