@@ -56,7 +56,7 @@ for path in sys.argv[1:]:
     dt = cfg.env.physics.control_dt                                                  # [s] per record step
     x, term = r["x"], r["term"]                                                      # [T, N]
     v, v_hat = r["v"][..., 0], r["v_hat"][..., 0]                                    # [T, N]
-    on = M.alive_mask(term) & (x >= sc.tile.start_offset) & (x < sc.goal_x)          # [T, N] as M.stall_share
+    on = M.on_course(x, term, sc.tile.start_offset, sc.goal_x)                      # [T, N] as M.stall_share
     stalled, moving = on & (v < 0.1), on & (v >= 0.1)
     contacts = r["foot_contact"].sum(-1)                                             # [T, N]
     top_h, top_foot = r["foot_h"].max(-1)                                            # [T, N] highest foot, its index

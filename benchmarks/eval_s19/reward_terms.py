@@ -74,7 +74,7 @@ for path in args.checkpoints:
     out = run_scenario(cfg, act, sc, num_robots=args.robots, seed=args.seed, env=env, keep_records=True)
     r = out["records"]
     x, term, v = r["x"], r["term"], r["v"][..., 0]                       # [T, N]
-    on = M.alive_mask(term) & (x >= sc.tile.start_offset) & (x < sc.goal_x)
+    on = M.on_course(x, term, sc.tile.start_offset, sc.goal_x)                          # [T, N]
     stalled, moving = on & (v < 0.1), on & (v >= 0.1)
     W = torch.stack(terms_rec)                                           # [T, N, K]
     total, paid, value = W.sum(-1), torch.stack(rewards), torch.stack(values)       # [T, N]

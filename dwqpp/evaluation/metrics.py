@@ -45,6 +45,11 @@ def goal_time(progress_x: Tensor, terminated: Tensor, goal_x: float, dt: float) 
     return torch.where(ok, (t_goal + 1).float() * dt, torch.full(t_goal.shape, torch.inf))
 
 
+def on_course(progress_x: Tensor, terminated: Tensor, x_from: float, x_to: float) -> Tensor:
+    """[T, N] True on the alive steps with the base in [x_from, x_to) (the course, e.g. first riser to goal line)."""
+    return alive_mask(terminated) & (progress_x >= x_from) & (progress_x < x_to)
+
+
 def stall_share(v_x: Tensor, progress_x: Tensor, terminated: Tensor, x_from: float, x_to: float,
                 threshold: float = 0.1) -> Tensor:
     """Share of the alive steps with the base in [x_from, x_to) (the course) spent below ``threshold`` m/s along x.
@@ -52,7 +57,7 @@ def stall_share(v_x: Tensor, progress_x: Tensor, terminated: Tensor, x_from: flo
     Tells a robot that climbs slowly but steadily from one that stops and goes (stairs: the share of the flight
     spent standing). v_x, progress_x, terminated [T, N] -> [N]; nan for robots never on the course.
     """
-    on = alive_mask(terminated) & (progress_x >= x_from) & (progress_x < x_to)          # [T, N]
+    on = on_course(progress_x, terminated, x_from, x_to)                                # [T, N]
     n_on = on.sum(0)
     stalled = (on & (v_x < threshold)).sum(0)
     return torch.where(n_on > 0, stalled.float() / n_on.clamp(min=1), torch.full(n_on.shape, torch.nan))

@@ -46,32 +46,25 @@ def test_actor_and_critic_shapes() -> None:
     assert [m.out_features for m in Actor(64).net if isinstance(m, torch.nn.Linear)] == [512, 256, 128, 12]
 
 
-def test_actor_std_cap() -> None:
-    """max_std caps exp(log_std) per joint; joints below the cap keep their std and their gradient."""
-    actor = Actor(8, ActorCriticCfg(actor_hidden=(16,), init_std=0.5, max_std=0.3))
+@pytest.mark.parametrize(("bound", "inside"), [("max_std", 0.1), ("min_std", 0.9)])
+def test_actor_std_bounds(bound: str, inside: float) -> None:
+    """max_std caps / min_std floors exp(log_std) per joint; joints inside the bound keep their std and gradient."""
+    limit = {"max_std": 0.3, "min_std": 0.7}[bound]
+    actor = Actor(8, ActorCriticCfg(actor_hidden=(16,), init_std=0.5, **{bound: limit}))
     with torch.no_grad():
-        actor.log_std[:6] = math.log(0.1)                                  # below the cap
+        actor.log_std[:6] = math.log(inside)                               # inside the bound
     std = actor.scale(torch.zeros(2, 12))                                  # [2, 12]
-    torch.testing.assert_close(std[:, :6], torch.full((2, 6), 0.1))
-    torch.testing.assert_close(std[:, 6:], torch.full((2, 6), 0.3))
+    torch.testing.assert_close(std[:, :6], torch.full((2, 6), inside))
+    torch.testing.assert_close(std[:, 6:], torch.full((2, 6), limit))
     std.sum().backward()
     assert (actor.log_std.grad[:6] != 0).all() and (actor.log_std.grad[6:] == 0).all()
+    with pytest.raises(ValueError, match=bound):
+        ActorCriticCfg(**{bound: -1.0})
+
+
+def test_actor_std_bounds_off_and_both() -> None:
     torch.testing.assert_close(Actor(8, ActorCriticCfg(init_std=0.5)).scale(torch.zeros(1, 12)),
-                               torch.full((1, 12), 0.5))                    # 0 = no cap
-    with pytest.raises(ValueError, match="max_std"):
-        ActorCriticCfg(max_std=-1.0)
-
-
-def test_actor_std_floor() -> None:
-    """min_std holds exp(log_std) up per joint; joints above the floor keep their std and their gradient."""
-    actor = Actor(8, ActorCriticCfg(actor_hidden=(16,), init_std=0.5, min_std=0.7))
-    with torch.no_grad():
-        actor.log_std[:6] = math.log(0.9)                                  # above the floor
-    std = actor.scale(torch.zeros(2, 12))                                  # [2, 12]
-    torch.testing.assert_close(std[:, :6], torch.full((2, 6), 0.9))
-    torch.testing.assert_close(std[:, 6:], torch.full((2, 6), 0.7))
-    std.sum().backward()
-    assert (actor.log_std.grad[:6] != 0).all() and (actor.log_std.grad[6:] == 0).all()
+                               torch.full((1, 12), 0.5))                    # 0 = no bound
     both = Actor(8, ActorCriticCfg(actor_hidden=(16,), init_std=1.0, min_std=0.2, max_std=0.4))
     torch.testing.assert_close(both.scale(torch.zeros(1, 12)), torch.full((1, 12), 0.4))
     with pytest.raises(ValueError, match="min_std"):
