@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -116,11 +117,13 @@ class ContrastiveLoss(LossModule):
         self.height_encoder = height_encoder
         self.generator = generator
 
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Returns the weighted batch mean of :func:`contrastive_loss` and the two distances."""
+    def terms(self, get: Callable[[NestedKey], Tensor]) -> dict[str, Tensor]:
+        """The weighted batch mean of :func:`contrastive_loss` and the two distances, reading the inputs with
+        ``get(key)`` (a tensordict's ``get`` or a dict's ``__getitem__``: the fused update calls it on plain tensors).
+        """
         c = self.cfg
-        z_pe = tensordict.get(self.tensor_keys.z_pe)  # [N, Z]
-        h = tensordict.get(self.tensor_keys.height_scan)  # [N, 187]
+        z_pe = get(self.tensor_keys.z_pe)  # [N, Z]
+        h = get(self.tensor_keys.height_scan)  # [N, 187]
         with torch.set_grad_enabled(torch.is_grad_enabled() and not c.detach_anchor):
             z_pos = self.height_encoder(h)  # [N, Z]
         z_rand = sample_negative_anchor(z_pe, generator=self.generator)  # [N, Z]
@@ -128,6 +131,8 @@ class ContrastiveLoss(LossModule):
         with torch.no_grad():
             pos_dist = (z_pe - z_pos).pow(2).mean(-1).sqrt().mean()
             neg_dist = (z_pe - z_rand).pow(2).mean(-1).sqrt().mean()
-        return TensorDict(
-            {"loss_contrastive": c.weight * loss, "contrastive_pos_dist": pos_dist, "contrastive_neg_dist": neg_dist}
-        )
+        return {"loss_contrastive": c.weight * loss, "contrastive_pos_dist": pos_dist, "contrastive_neg_dist": neg_dist}
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Returns the weighted batch mean of :func:`contrastive_loss` and the two distances."""
+        return TensorDict(self.terms(tensordict.get))

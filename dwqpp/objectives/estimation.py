@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from tensordict import TensorDict, TensorDictBase
@@ -52,8 +53,13 @@ class EstimationLoss(LossModule):
         super().__init__()
         self.cfg = cfg if cfg is not None else EstimationLossCfg()
 
+    def terms(self, get: Callable[[NestedKey], Tensor]) -> dict[str, Tensor]:
+        """The weighted batch mean of :func:`estimation_loss` and its RMSE, reading the inputs with ``get(key)``
+        (a tensordict's ``get`` or a dict's ``__getitem__``: the fused update calls it on plain tensors)."""
+        v = get(self.tensor_keys.v).detach()  # target: never differentiated
+        mse = estimation_loss(get(self.tensor_keys.v_hat), v).mean()
+        return {"loss_estimation": self.cfg.weight * mse, "estimation_rmse": mse.detach().sqrt()}
+
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
         """Returns the weighted batch mean of :func:`estimation_loss` and its RMSE."""
-        v = tensordict.get(self.tensor_keys.v).detach()  # target: never differentiated
-        mse = estimation_loss(tensordict.get(self.tensor_keys.v_hat), v).mean()
-        return TensorDict({"loss_estimation": self.cfg.weight * mse, "estimation_rmse": mse.detach().sqrt()})
+        return TensorDict(self.terms(tensordict.get))

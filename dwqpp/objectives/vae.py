@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -118,28 +119,29 @@ class BetaVAELoss(LossModule):
         self.beta = AdaptiveBeta(self.cfg.beta)
         self.__dict__["decoder"] = decoder  # unregistered on purpose (see Args)
 
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Returns the weighted batch mean of :func:`beta_vae_loss` and its diagnostics."""
+    def terms(self, get: Callable[[NestedKey], Tensor]) -> dict[str, Tensor]:
+        """The weighted batch mean of :func:`beta_vae_loss` and its diagnostics, reading the inputs with ``get(key)``
+        (a tensordict's ``get`` or a dict's ``__getitem__``: the fused update calls it on plain tensors)."""
         k, s = self.tensor_keys, self.suffix
         beta = self.beta.beta
-        terms = beta_vae_loss(
-            tensordict.get(k.x_hat), tensordict.get(k.x), tensordict.get(k.mu), tensordict.get(k.sigma), beta
-        )
+        terms = beta_vae_loss(get(k.x_hat), get(k.x), get(k.mu), get(k.sigma), beta)
         kl_dim = terms.kl.detach().mean(0)  # [Z]
-        out = TensorDict(
-            {
-                f"loss_vae_{s}": self.cfg.weight * terms.loss.mean(),
-                f"recon_{s}": terms.recon.detach().mean(),
-                f"kl_{s}": kl_dim.mean(),
-                f"kl_{s}_min": kl_dim.min(),
-                f"kl_{s}_max": kl_dim.max(),
-                f"kl_{s}_active": (kl_dim > ACTIVE_KL).sum().to(kl_dim.dtype),
-                f"beta_{s}": beta.detach().clone(),
-            }
-        )
+        out = {
+            f"loss_vae_{s}": self.cfg.weight * terms.loss.mean(),
+            f"recon_{s}": terms.recon.detach().mean(),
+            f"kl_{s}": kl_dim.mean(),
+            f"kl_{s}_min": kl_dim.min(),
+            f"kl_{s}_max": kl_dim.max(),
+            f"kl_{s}_active": (kl_dim > ACTIVE_KL).sum().to(kl_dim.dtype),
+            f"beta_{s}": beta.detach().clone(),
+        }
         if self.decoder is not None:
-            out.set(f"decoder_wz_norm_{s}", first_linear_weight_norm(self.decoder, kl_dim.numel()).to(kl_dim.device))
+            out[f"decoder_wz_norm_{s}"] = first_linear_weight_norm(self.decoder, kl_dim.numel()).to(kl_dim.device)
         return out
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Returns the weighted batch mean of :func:`beta_vae_loss` and its diagnostics."""
+        return TensorDict(self.terms(tensordict.get))
 
     def step_beta(self, recon: Tensor | float) -> Tensor:
         """Applies Eq. 10-11 once (per iteration) with L_recon = ``recon``; returns the new β."""

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Literal
 
@@ -128,10 +129,11 @@ class VersatilityLoss(LossModule):
         super().__init__()
         self.cfg = cfg if cfg is not None else VersatilityLossCfg()
 
-    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
-        """Returns −weight·J and the entropy estimates."""
+    def terms(self, get: Callable[[NestedKey], Tensor]) -> dict[str, Tensor]:
+        """−weight·J and the entropy estimates, reading the inputs with ``get(key)`` (a tensordict's ``get`` or a
+        dict's ``__getitem__``: the fused update calls it on plain tensors)."""
         c = self.cfg
-        z, sigma = tensordict.get(self.tensor_keys.z), tensordict.get(self.tensor_keys.sigma)  # [N, Z]
+        z, sigma = get(self.tensor_keys.z), get(self.tensor_keys.sigma)  # [N, Z]
         if c.estimator == "gaussian":
             h_z = gaussian_entropy(z, ridge=c.ridge)
         else:
@@ -140,11 +142,13 @@ class VersatilityLoss(LossModule):
         if c.per_dim:
             h_z, h_zo = h_z / z.shape[-1], h_zo / z.shape[-1]
         j = versatility_objective(h_z, h_zo, lambda_e=c.lambda_e)
-        return TensorDict(
-            {
-                "loss_versatility": -c.weight * j,
-                "entropy_z": h_z.detach(),
-                "entropy_z_given_o": h_zo.detach(),
-                "versatility_gain": (h_z - h_zo).detach(),
-            }
-        )
+        return {
+            "loss_versatility": -c.weight * j,
+            "entropy_z": h_z.detach(),
+            "entropy_z_given_o": h_zo.detach(),
+            "versatility_gain": (h_z - h_zo).detach(),
+        }
+
+    def forward(self, tensordict: TensorDictBase) -> TensorDictBase:
+        """Returns −weight·J and the entropy estimates."""
+        return TensorDict(self.terms(tensordict.get))

@@ -40,6 +40,9 @@ class PPOCfg:
     gamma: float = 0.99              # discount
     lmbda: float = 0.95              # GAE lambda
     max_grad_norm: float = 1.0
+    fused: bool = True               # the update's loss on plain tensors (objectives/fused_loss.py); False: the TorchRL
+                                     # LossModule path (ClipPPOLoss over tensordicts), the same numbers, slower
+    compile: bool = False            # torch.compile the actor and critic networks of the fused update (inductor)
     ema_decay: float = 0.0           # weight average for evaluate/export/play: 0 off, 0.99 = mean age 99 iterations
                                      # (training/averaging.py; PPO's own iterates are left as they are)
 
@@ -59,6 +62,8 @@ class PPOCfg:
             raise ValueError(f"max_grad_norm must be > 0, got {self.max_grad_norm}")
         if not (0.0 <= self.ema_decay < 1.0):
             raise ValueError(f"ema_decay must be in [0, 1) (0 = off), got {self.ema_decay}")
+        if self.compile and not self.fused:
+            raise ValueError("compile=True compiles the fused update: set fused=True too (or compile=False)")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -92,8 +97,8 @@ class TrainCfg:
     loss: DreamWaQppLossCfg = DreamWaQppLossCfg()
     # fixed lr: the KL-adaptive schedule fell to 1e-5 and stalled (README); the trust-region guard instead: a run
     # without it diverged after iteration-mean KLs of 0.24, 0.62, 817; with it, 873 iterations had largest minibatch
-    # KLs of 0.04-0.58 (mostly 0.05-0.13) and it fired in 7
-    ppo: PPOCfg = PPOCfg(desired_kl=0.0, max_kl=0.3)
+    # KLs of 0.04-0.58 (mostly 0.05-0.13) and it fired in 7; the update compiled (about a minute at the start)
+    ppo: PPOCfg = PPOCfg(desired_kl=0.0, max_kl=0.3, compile=True)
     reward_curriculum: RewardCurriculumCfg = RewardCurriculumCfg()
     blind: bool = False              # DreamWaQ baseline: no exteroception at all
     latent_noise: float = 0.0        # eps scale of the rollout latents: 1 = z ~ N(mu, sigma) (paper), 0 = z = mu:
@@ -162,7 +167,7 @@ def smoke_preset() -> TrainCfg:
     terrain = TerrainCfg(num_levels=2, num_cols=4, tile_size=4.0, border_size=1.0, platform_size=1.0)
     return dataclasses.replace(
         TrainCfg(), env=dataclasses.replace(TrainCfg().env, num_envs=64, terrain=terrain), iterations=5,
-        checkpoint_every=2,
+        checkpoint_every=2, ppo=dataclasses.replace(TrainCfg().ppo, compile=False),   # a minute: no compile
         out_dir="runs/smoke",
     )
 

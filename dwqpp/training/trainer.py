@@ -13,7 +13,7 @@ import csv
 import math
 import shutil
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from pathlib import Path
 
 import torch
@@ -24,6 +24,7 @@ from tqdm import tqdm
 
 from dwqpp.envs import layout
 from dwqpp.objectives.dreamwaqpp_loss import sum_losses
+from dwqpp.objectives.fused_loss import FusedDreamWaQppLoss
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
 from dwqpp.training.averaging import WeightAverage
 from dwqpp.training.build import make_agent, make_env
@@ -52,6 +53,7 @@ class Trainer:
         self.env = make_env(cfg, seed=cfg.seed)
         self.agent = make_agent(cfg, seed=cfg.seed)
         self.loss = self.agent.loss
+        self.fused = FusedDreamWaQppLoss(self.loss, compile=cfg.ppo.compile) if cfg.ppo.fused else None
         self.gae = GAE(gamma=cfg.ppo.gamma, lmbda=cfg.ppo.lmbda, value_network=self.agent.critic, average_gae=False)
         self.params = [p for p in self.loss.parameters() if p.requires_grad]
         self.optim = torch.optim.Adam(self.params, lr=cfg.ppo.lr)
@@ -132,6 +134,11 @@ class Trainer:
             self.gae(batch)                                                   # advantage, value_target [N, T, 1]
         flat = batch.reshape(-1)
         n = flat.numel()
+        data = self.fused.gather(flat) if self.fused is not None else None  # plain tensors, gathered once
+
+        def loss_on(rows: torch.Tensor) -> Mapping[str, torch.Tensor]:
+            return self.fused(data, rows) if self.fused is not None and data is not None else self.loss(flat[rows])
+
         mb = n // ppo.minibatches
         sums: dict[str, float] = {}
         count, skipped, kl_max, kl_stop = 0, 0, 0.0, 0
@@ -145,7 +152,7 @@ class Trainer:
                 parts, finite = [], True
                 for c in range(0, idx.numel(), ppo.chunk):                    # gradient accumulation
                     sub = idx[c:c + ppo.chunk]
-                    out = self.loss(flat[sub])
+                    out = loss_on(sub)
                     total = sum_losses(out)
                     if not torch.isfinite(total):                             # never step on a non-finite loss
                         finite = False
@@ -177,7 +184,7 @@ class Trainer:
                 break
         if undo is not None and stepped and not kl_stop:                      # the final step is checked too
             with torch.no_grad():
-                kl = _policy_kl([(1.0, self.loss(flat[perm[:ppo.chunk]]))])
+                kl = _policy_kl([(1.0, loss_on(perm[:ppo.chunk]))])
             kl_max = max(kl_max, kl)
             if kl > ppo.max_kl:
                 undo.restore()
@@ -277,7 +284,7 @@ class Trainer:
                     logger.log_scalar(k, float(v), step=self.iteration)
 
 
-def _policy_kl(parts: list[tuple[float, TensorDictBase]]) -> float:
+def _policy_kl(parts: list[tuple[float, Mapping[str, torch.Tensor]]]) -> float:
     """Weighted mean over the chunks of a minibatch of the policy KL (exact Gaussian, else ClipPPOLoss' estimate)."""
     return sum(w * float(o.get("kl_gauss", o.get("kl_approx", torch.tensor(0.0)))) for w, o in parts)
 
