@@ -32,3 +32,19 @@ def plot_learning_curve(metrics_csv: Path, png: Path) -> None:
     fig.tight_layout()
     fig.savefig(png, dpi=110)
     plt.close(fig)
+
+
+def metrics_at(metrics_csv: Path, iteration: int, keys: tuple[str, ...], window: int = 10) -> dict[str, float]:
+    """Mean of ``keys`` over the ``window`` iterations of a run ending at ``iteration`` (inclusive).
+
+    Raises ``ValueError`` naming the file when the run has not reached ``iteration`` or lacks a key.
+    """
+    with Path(metrics_csv).open() as f:
+        rows = [r for r in csv.DictReader(f) if iteration - window < int(r["iteration"]) <= iteration]
+    if len(rows) < window:
+        raise ValueError(f"{metrics_csv}: has {len(rows)} of the {window} iterations ending at {iteration}; "
+                         "train it further or ask for an earlier budget")
+    missing = [k for k in keys if k not in rows[0]]
+    if missing:
+        raise ValueError(f"{metrics_csv}: no column {missing}")
+    return {k: sum(float(r[k]) for r in rows) / len(rows) for k in keys}

@@ -5,6 +5,9 @@ the end), ``metrics.csv`` (one row per iteration), TorchRL CSV and TensorBoard l
 iteration, the networks, the optimizer and its learning rate, beta, p_boot, the reward and terrain curricula and the
 random generators, so the schedules continue where they stopped. With ``ppo.ema_decay > 0`` the checkpoint also holds
 an average of the weights (``model_ema``, training/averaging.py) that evaluation, export and play read by default.
+The minibatch losses come from :class:`FusedDreamWaQppLoss` (``ppo.fused``, default: plain tensors gathered once per
+iteration, actor and critic compiled with ``ppo.compile``) or from the TorchRL :class:`DreamWaQppLoss` itself; both
+give the same losses and gradients (``tests/objectives/test_fused_loss.py``).
 """
 
 from __future__ import annotations
