@@ -28,9 +28,8 @@ from torch import Tensor, nn
 from dwqpp.objectives.dreamwaqpp_loss import DreamWaQppLoss, gaussian_policy_kl
 from dwqpp.objectives.ppo import clipped_ppo_terms, diag_normal_entropy, diag_normal_log_prob
 
-ACTION, SAMPLE_LOG_PROB, ADVANTAGE, VALUE_TARGET, VALUE = "action", "action_log_prob", "advantage", "value_target", (
-    "state_value")
-LOC, SCALE = "loc", "scale"
+LOC, SCALE = "loc", "scale"                      # the ProbabilisticActor's distribution parameters
+MASK_KEYS = (("collector", "mask"), "shifted_valid")   # validity masks ClipPPOLoss would reduce with
 
 
 class FusedDreamWaQppLoss:
@@ -49,8 +48,9 @@ class FusedDreamWaQppLoss:
 
     def __init__(self, loss: DreamWaQppLoss, *, compile: bool = False) -> None:
         ppo = loss.ppo
-        if ppo.delay_actor or getattr(ppo, "max_importance_ratio", None) is not None:
-            raise ValueError("the fused loss implements ClipPPOLoss without delay_actor / max_importance_ratio")
+        if ppo.delay_actor or getattr(ppo, "max_importance_ratio", None) is not None or ppo.advantage_norm is not None:
+            raise ValueError("the fused loss implements ClipPPOLoss without delay_actor, max_importance_ratio and "
+                             "advantage_norm: use the TorchRL loss (ppo.fused=False) for those")
         self.loss = loss
         self.actor = loss.latent_module
         self.critic = ppo.critic_network
@@ -61,9 +61,12 @@ class FusedDreamWaQppLoss:
             self.critic_net = CompiledOrEager(self.critic.module)
         if LOC not in self.actor.out_keys or SCALE not in self.actor.out_keys:
             raise ValueError(f"the actor's module must write {LOC!r} and {SCALE!r}, got {self.actor.out_keys}")
+        k = ppo.tensor_keys
+        self.action, self.log_prob, self.advantage = k.action, k.sample_log_prob, k.advantage
+        self.value, self.value_target = k.value, k.value_target
         live = set(self.actor.out_keys)
-        need: list[NestedKey] = [*self.actor.in_keys, *self.critic.in_keys, ACTION, SAMPLE_LOG_PROB, ADVANTAGE,
-                                 VALUE_TARGET, VALUE, LOC, SCALE]
+        need: list[NestedKey] = [*self.actor.in_keys, *self.critic.in_keys, self.action, self.log_prob,
+                                 self.advantage, self.value_target, self.value, LOC, SCALE]
         for term in loss.aux_losses:
             need += [k for k in term.tensor_keys.__dict__.values() if k not in live]
         self.keys: tuple[NestedKey, ...] = tuple(dict.fromkeys(need))       # ordered, unique
@@ -74,6 +77,10 @@ class FusedDreamWaQppLoss:
         missing = [k for k in self.keys if k not in flat.keys(include_nested=True)]
         if missing:
             raise KeyError(f"the rollout lacks {missing} (run GAE before gather: advantage, value_target)")
+        for key in MASK_KEYS:
+            if key in flat.keys(include_nested=True) and not bool(flat.get(key).all()):
+                raise ValueError(f"the rollout has invalid steps ({key!r} is False somewhere), which the fused loss "
+                                 "does not mask: use the TorchRL loss (ppo.fused=False)")
         return {k: flat.get(k).detach().contiguous() for k in self.keys}
 
     def __call__(self, data: Mapping[NestedKey, Tensor], index: Tensor | None = None) -> dict[str, Tensor]:
@@ -86,21 +93,19 @@ class FusedDreamWaQppLoss:
         loc, scale = v[LOC], v[SCALE]
         value = self.critic_net(*(v[k] for k in self.critic.in_keys))  # [N, 1]
         out = clipped_ppo_terms(
-            diag_normal_log_prob(v[ACTION], loc, scale), v[SAMPLE_LOG_PROB], v[ADVANTAGE],
-            diag_normal_entropy(scale), value, v[VALUE], v[VALUE_TARGET],
+            diag_normal_log_prob(v[self.action], loc, scale), v[self.log_prob], v[self.advantage],
+            diag_normal_entropy(scale), value, v[self.value], v[self.value_target],
             clip_epsilon=ppo.clip_epsilon, entropy_coeff=ppo.entropy_coeff, critic_coeff=ppo.critic_coeff,
             value_clip=ppo.clip_value, normalize_advantage=ppo.normalize_advantage,
             loss_critic_type=ppo.loss_critic_type,
         )
+        if not ppo.entropy_bonus:                                          # ClipPPOLoss then writes neither
+            del out["loss_entropy"], out["entropy"]
         for term in loss.aux_losses:
             out |= term.terms(v.__getitem__)
         out["p_boot"] = loss.adaboot.p_boot.detach().clone()
         out["kl_gauss"] = gaussian_policy_kl(rollout_loc, rollout_scale, loc.detach(), scale.detach())
         return out
-
-    def parameters(self):
-        """The wrapped loss's parameters (what the optimizer steps)."""
-        return self.loss.parameters()
 
 
 
