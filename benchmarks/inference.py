@@ -7,7 +7,7 @@
    loop and is trained once per iteration).
 3. Sweep: points per scan P (K scans) x PointNet widths, as estimated iteration ratios.
 4. The estimate of the whole training iteration (rollout + update), DreamWaQ++ / blind, from the numbers above
-   and the env costs of REFERENCE section 6 (flags below); the target is <= 2.5x.
+   and the env costs of docs/reference.md, "Measured costs" (flags below); the target is <= 2.5x.
 
 Timings are min and median over repeats; the machine is shared, so take the min as the cost and treat all figures
 as provisional. Run: ``python benchmarks/inference.py`` (``--quick`` for a short run).
@@ -74,7 +74,7 @@ def inputs(n: int, cfg: ContextCfg, points: int, generator: torch.Generator) -> 
 
 
 def kl(mu: Tensor, sigma: Tensor) -> Tensor:
-    """KL(N(mu, sigma) || N(0, I)), mean over dims (REFERENCE section 3)."""
+    """KL(N(mu, sigma) || N(0, I)), mean over dims (docs/reference.md, "KL reduction")."""
     return (0.5 * (mu.pow(2) + sigma.pow(2) - 1.0) - sigma.clamp(min=1e-6).log()).mean()
 
 
@@ -206,7 +206,8 @@ def training_cost(args: argparse.Namespace, gen: torch.Generator) -> dict[str, f
     blind_name = rows[0][0]
     t_blind = iteration_s(res[blind_name], args, blind=True)
     print(f"\n== 4. estimated iteration: {args.steps} steps x ({args.env_ms} ms env [+ {args.scan_ms} ms scans] + "
-          f"networks) + {args.minibatches} minibatches (REFERENCE section 6 env costs) ==")  # fmt: skip
+          f"networks) + {args.minibatches} minibatches (env costs: docs/reference.md, "
+          "'Measured costs') ==")  # fmt: skip
     print(f"{blind_name:38s} {t_blind:6.2f} s")
     for name, m in res.items():
         if name != blind_name:

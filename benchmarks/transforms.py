@@ -43,7 +43,7 @@ def go1_factory(num_envs: int, seed: int) -> EnvBase:
 
 
 def toy_factory(num_envs: int, seed: int) -> EnvBase:
-    """tests/toy_env.py with a 16 x 12 = 192-ray scan (the size of a depth scan in REFERENCE section 6)."""
+    """tests/toy_env.py with a 16 x 12 = 192-ray scan (the depth-scan size of docs/reference.md, "Measured costs")."""
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
     from tests.toy_env import ToyScanEnv
 

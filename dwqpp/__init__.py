@@ -9,7 +9,8 @@ Shape legend used in every ``# [..]`` comment of the package:
     S  physics substeps per control step (4)
     G  height-scan points (187 = 17 x 11)
 
-Equation numbers refer to the DreamWaQ++ paper as indexed in ``shared/REFERENCE.md`` section 1.
+Equation numbers refer to the DreamWaQ++ paper, counted in order of appearance (``docs/reference.md``,
+"Equations index").
 """
 
 __version__ = "0.1.0"

@@ -1,4 +1,4 @@
-"""Compare training runs at equal wall time of a quiet machine: mean, min and max over the seeds of each group.
+r"""Compare training runs at equal wall time of a quiet machine: mean, min and max over the seeds of each group.
 
     python recipes/compare_runs.py --group e5 runs/exp_epochs/e5_s0 runs/exp_epochs/e5_s1 --s-per-iteration 6.1 \
         --group e2 runs/exp_epochs/e2_s0 runs/exp_epochs/e2_s1 --s-per-iteration 3.6 --minutes 10 15 20

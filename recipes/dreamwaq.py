@@ -17,8 +17,9 @@ import sys
 
 import tyro
 
+from dwqpp.training.checkpoint import CheckpointError
 from dwqpp.training.config import PRESETS, TrainCfg
-from dwqpp.training.trainer import Trainer
+from dwqpp.training.trainer import Trainer, summary
 from dwqpp.training.variants import ABLATIONS, apply_ablation
 
 
@@ -31,12 +32,14 @@ def parse(argv: list[str]) -> TrainCfg:
     base = dataclasses.replace(base, out_dir=base.out_dir.replace("dreamwaqpp", f"dreamwaq_{known.ablation}")
                                if known.preset == "cpu" else f"{base.out_dir}_{known.ablation}")
     return tyro.cli(TrainCfg, default=base, args=rest,
-                    description=__doc__ + f"\n(preset: {known.preset}, ablation: {known.ablation})")
+                    description=__doc__ + f"\n--preset {{{','.join(sorted(PRESETS))}}}: the defaults the flags "
+                                        f"below start from; --ablation {{{','.join(ABLATIONS)}}} (this help shows "
+                                        f"{known.preset}, {known.ablation})")
 
 
 if __name__ == "__main__":
-    cfg = parse(sys.argv[1:])
-    rows = Trainer(cfg).run()
-    if rows:
-        print(f"iteration {int(rows[-1]['iteration'])}: reward/step {rows[-1]['reward_per_step']:.4f}, "
-              f"xy tracking error {rows[-1]['track_err_xy']:.3f} m/s; checkpoint in {cfg.out_dir}")
+    try:
+        trainer = Trainer(parse(sys.argv[1:]))   # a resume's checkpoint is read and checked here
+    except CheckpointError as e:
+        raise SystemExit(str(e)) from None
+    print(summary(trainer, trainer.run()))

@@ -15,8 +15,9 @@ import sys
 
 import tyro
 
+from dwqpp.training.checkpoint import CheckpointError
 from dwqpp.training.config import PRESETS, TrainCfg
-from dwqpp.training.trainer import Trainer
+from dwqpp.training.trainer import Trainer, summary
 
 
 def parse(argv: list[str], default: TrainCfg | None = None) -> TrainCfg:
@@ -25,17 +26,16 @@ def parse(argv: list[str], default: TrainCfg | None = None) -> TrainCfg:
     known, rest = pre.parse_known_args(argv)
     base = default if default is not None else PRESETS[known.preset]()
     return tyro.cli(TrainCfg, default=base, args=rest,
-                    description=__doc__ + f"\n(preset: {known.preset}; --preset {{{','.join(sorted(PRESETS))}}})")
+                    description=__doc__ + f"\n--preset {{{','.join(sorted(PRESETS))}}}: the defaults the flags "
+                                        f"below start from (this help shows {known.preset}'s)")
 
 
 def main(cfg: TrainCfg) -> None:
-    trainer = Trainer(cfg)
-    rows = trainer.run()
-    if rows:
-        last = rows[-1]
-        print(f"iteration {int(last['iteration'])}, {int(last['frames'])} frames, {last['wall_s'] / 60:.1f} min: "
-              f"reward/step {last['reward_per_step']:.4f}, xy tracking error {last['track_err_xy']:.3f} m/s, "
-              f"terrain level {last['terrain_level']:.2f}; checkpoint {trainer.out / 'checkpoint.pt'}")
+    try:
+        trainer = Trainer(cfg)                   # a resume's checkpoint is read and checked here
+    except CheckpointError as e:
+        raise SystemExit(str(e)) from None
+    print(summary(trainer, trainer.run()))
 
 
 if __name__ == "__main__":

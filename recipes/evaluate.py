@@ -59,7 +59,7 @@ def main() -> None:
     a = p.parse_args()
     if not 1 <= a.robots <= 4096:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
-    names = a.names or [c.parent.name or c.stem for c in a.checkpoints]
+    names = a.names or [c.name if c.is_dir() else (c.parent.name or c.stem) for c in a.checkpoints]  # run folders too
     if not a.names and len(set(names)) != len(names):       # files of one folder: name them by folder and file
         names = [f"{c.parent.name}/{c.stem}" if c.parent.name else c.stem for c in a.checkpoints]
     if len(names) != len(a.checkpoints):

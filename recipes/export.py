@@ -8,8 +8,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from dwqpp.evaluation.recorded import recorded_inputs
 from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, read_policy
-from dwqpp.training.export import check_onnx, export, recorded_inputs
+from dwqpp.training.export import check_onnx, export
 
 
 def main() -> None:

@@ -1,5 +1,5 @@
 """Test-wide settings: one torch thread (MuJoCo's native threads and other processes share the 2 cores, and two
-torch threads then collapse, REFERENCE section 9), headless MuJoCo."""
+torch threads then collapse, docs/reference.md, "MuJoCo facts"), headless MuJoCo."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Contract tests shared by the dwqpp observation transforms (STYLE section 7.2), run over :mod:`tests.toy_env`.
+"""Contract tests shared by the dwqpp observation transforms (docs/reference.md, "Code conventions"), run over
+:mod:`tests.toy_env`.
 
 Subclass :class:`TransformContract` as ``TestXxxContract`` and implement :meth:`make_transform`. The suite checks
 ``check_env_specs`` alone and inside the full chain (``Compose``), partial resets (other rows' state untouched),

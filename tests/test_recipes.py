@@ -51,7 +51,7 @@ def test_recipe_tiny_budget_finite_losses(tmp_path: Path, script: str, extra: li
 def test_tiny_budget_learns_measurably(tmp_path: Path) -> None:
     """20 iterations of 128 robots on flat ground: the training reward rises, the estimator (Eq. 6) and the o_{t+1}
     decoder (Eq. 8) improve. (Within such a budget the reward rises because the action noise and its costs shrink,
-    not because the robot already walks: README, learning curve.)
+    not because the robot already walks: docs/experiments.md.)
     """
     out = tmp_path / "learn"
     res = run("dreamwaq.py", "--ablation", "blind", "--preset", "smoke", "--env.num-envs", "128", "--iterations", "20",
@@ -131,8 +131,9 @@ def test_export_onnx_reproduces_pytorch(tiny_checkpoint: Path, tmp_path: Path) -
 
 def test_recorded_inputs_are_the_policys_own(tiny_checkpoint: Path) -> None:
     """The ONNX check's inputs are what the checkpoint's policy read on the stairs: the deployed path's actions."""
+    from dwqpp.evaluation.recorded import recorded_inputs
     from dwqpp.training.checkpoint import load_policy_state
-    from dwqpp.training.export import deployed_policy, recorded_inputs
+    from dwqpp.training.export import deployed_policy
 
     state, cfg = load_policy_state(tiny_checkpoint)
     inputs, actions = recorded_inputs(cfg, state, num_robots=2, seconds=0.4, every=5, return_actions=True)
@@ -202,7 +203,8 @@ def test_bad_input_is_refused_before_any_work(tmp_path: Path) -> None:
 
 
 def test_stairs_preset_is_the_documented_command_line(monkeypatch: pytest.MonkeyPatch) -> None:
-    """``--preset stairs`` and the flags written in checkpoints/README.md for the stairs phase give one config."""
+    """``--preset stairs`` and the stairs phase's flags in the released model card (checkpoints/dreamwaqpp/README.md)
+    give one config."""
     monkeypatch.syspath_prepend(str(ROOT / "recipes"))
     import dreamwaqpp as recipe
 

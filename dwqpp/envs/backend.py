@@ -1,8 +1,8 @@
 """Simulator backends: N robots stepped natively, behind a small interface so a GPU simulator can be added later.
 
 The task (``quadruped.py``) only talks to :class:`SimBackend`; :class:`MujocoBatchBackend` runs the N simulations
-of one MjModel on MuJoCo's native threads with ``mujoco.batch.Batch`` (GIL released, REFERENCE section 9) and gives
-each simulation its own randomized model fields through ``Batch.expand``.
+of one MjModel on MuJoCo's native threads with ``mujoco.batch.Batch`` (GIL released; docs/reference.md, "MuJoCo
+facts") and gives each simulation its own randomized model fields through ``Batch.expand``.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ def _f32(a: np.ndarray) -> Tensor:
 
     ``Batch.bind``'s views of derived fields (``xpos``, ``sensordata``, ...) are read-only, which ``torch.from_numpy``
     warns about: NumPy casts those. Writable arrays (the state, the rollout records) keep torch's cast, as before.
-    The env step costs the same either way within noise (``benchmarks/eval_s14/readout_cast.py``, N = 1024).
+    The env step costs the same either way within noise (N = 1024; ``docs/experiments.md``).
     """
     if a.flags.writeable:
         return torch.from_numpy(a).to(torch.float32)

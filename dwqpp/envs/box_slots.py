@@ -26,11 +26,11 @@ class BoxSlotCfg:
     """K slots per robot, filled from a square window around it."""
 
     slots: int = 32                    # K box geoms per simulation (benchmarks/sim_throughput.py)
-    window: float = 1.0                # half-size of the selection square [m]: at most 26 boxes of the training grid
-                                       # (20 of the evaluation tiles) in one window, so none is dropped; 1.5 m held
-                                       # up to 41 on the stair tiles and dropped boxes in the robot's path
-    refresh: float = 0.4               # reselect after the robot moved this far [m]: the boxes within 0.6 m of it
-                                       # (a Go1's reach) are always there
+    # half-size of the selection square [m]: at most 26 boxes of the training grid (20 of the evaluation tiles) in one
+    # window, so none is dropped; 1.5 m held up to 41 on the stair tiles and dropped boxes in the robot's path
+    window: float = 1.0
+    # reselect after the robot moved this far [m]: the boxes within 0.6 m of it (a Go1's reach) are always there
+    refresh: float = 0.4
 
     def __post_init__(self) -> None:
         if not (1 <= self.slots <= 1024):

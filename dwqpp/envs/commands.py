@@ -1,4 +1,7 @@
-"""Velocity commands (vx, vy, yaw rate), resampled every 10 s (legged_gym convention, REFERENCE section 7)."""
+"""Velocity commands (vx, vy, yaw rate), resampled every 10 s (legged_gym convention).
+
+Ranges: docs/reference.md, "Commands and episodes".
+"""
 
 from __future__ import annotations
 

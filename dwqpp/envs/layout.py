@@ -9,7 +9,7 @@ o^p_t (DreamWaQ++ Sec. The Proposed Learning Framework; DreamWaQ observation) is
     [21:33] qd         joint velocities               x JOINT_VEL_SCALE   [rad/s]
     [33:45] action     last action a_{t-1}            (unscaled policy output)
 
-Noise given in physical units (REFERENCE section 5) must be multiplied by the same scale.
+Noise given in physical units (docs/reference.md, "Observation noise") must be multiplied by the same scale.
 """
 
 from __future__ import annotations
@@ -30,9 +30,9 @@ JOINT_POS_SCALE = 1.0
 JOINT_VEL_SCALE = 0.05
 COMMAND_SCALE = (LIN_VEL_SCALE, LIN_VEL_SCALE, ANG_VEL_SCALE)
 
-HEIGHT_SCAN_DIM = 187  # 17 x 11 grid, REFERENCE section 3
+HEIGHT_SCAN_DIM = 187  # 17 x 11 grid, docs/reference.md, "Height grid"
 
-# TensorDict keys written by the env (REFERENCE section 10; final list in the README).
+# TensorDict keys written by the env (the full table, with what each transform requires: docs/keys.md).
 PROPRIO = "proprio"                      # [N, 45]
 PROPRIO_SUBSTEPS = "proprio_substeps"    # [N, S, 45] o^p after each physics substep, newest last ([:, -1] == proprio)
 POINTS = "points"                        # [N, P, 3] latest scan, body frame at scan time (true extrinsic)

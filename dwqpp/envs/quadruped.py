@@ -50,11 +50,11 @@ class QuadrupedCfg:
     camera: bool = True                   # ray-cast the exteroceptive sensor (False: blind env, no point keys)
     episode_length_s: float = 20.0        # time-out, marked as truncation [s]
     max_tilt: float = 1.0                 # terminate when the body tilts more than this [rad]
-    action_clip: float = 10.0             # actions are clamped to +-this before they reach the robot and the rewards
-                                          # (0 = never): wide, so exploration noise is not pinned (REFERENCE section
-                                          # 3), but a policy whose means run away (one run's action-rate cost
-                                          # reached -3.6e6 per step, its std stayed 0.5-0.7) meets bounded costs;
-                                          # 10 x 0.25 rad is already past every Go1 joint range
+    # actions are clamped to +-this before they reach the robot and the rewards (0 = never): wide, so exploration noise
+    # is not pinned (docs/reference.md, "Actions"), but a policy whose means run away (one run's action-rate cost
+    # reached -3.6e6 per step, its std stayed 0.5-0.7) meets bounded costs; 10 x 0.25 rad is already past every Go1
+    # joint range
+    action_clip: float = 10.0
     curriculum: bool = True               # game-style terrain curriculum
     max_init_level: int = 0               # robots start on levels [0, max_init_level]
     spawn_xy: float = 0.5                 # spawn offset ~ U(-s, s) around the tile centre, per axis [m]
@@ -63,8 +63,9 @@ class QuadrupedCfg:
     nthread: int = 0                      # native physics threads (0 = all cores)
     box_slots: BoxSlotCfg | None = BoxSlotCfg()   # per-robot terrain boxes (None: every box in every simulation)
     backend: str = "mujoco"               # simulator, one of BACKENDS ("warp" needs pip install -e ".[gpu]")
-    warp_device: str = "cpu"              # Warp device of backend="warp" ("cpu", "cuda", "cuda:K"), where the env
-                                          # keeps its tensors too (backend="mujoco": always the CPU)
+    # Warp device of backend="warp" ("cpu", "cuda", "cuda:K"), where the env keeps its tensors too (backend="mujoco":
+    # always the CPU)
+    warp_device: str = "cpu"
 
     def __post_init__(self) -> None:
         if not (1 <= self.num_envs <= 65536):

@@ -1,9 +1,9 @@
-"""Reward terms (DreamWaQ rewards, REFERENCE section 4), each a pure function returning [N] >= 0.
+"""Reward terms (DreamWaQ rewards, docs/reference.md, "Reward table"), each a pure function returning [N] >= 0.
 
 ``reward_*`` terms are >= 0 with positive weights, ``cost_*`` terms are >= 0 with negative weights; the weight
-carries the sign. The env multiplies every weight by the policy dt (legged_gym convention, REFERENCE section 3).
-The five style terms of the reward curriculum (DreamWaQ++ Eq. 15, Table: initial weights) are separate terms whose
-weights a scheduler anneals once per iteration through :meth:`QuadrupedEnv.set_reward_weights`.
+carries the sign. The env multiplies every weight by the policy dt (legged_gym convention, docs/reference.md,
+"Reward table"). The five style terms of the reward curriculum (DreamWaQ++ Eq. 15, Table: initial weights) are
+separate terms whose weights a scheduler anneals once per iteration through :meth:`QuadrupedEnv.set_reward_weights`.
 """
 
 from __future__ import annotations
@@ -145,7 +145,7 @@ def cost_feet_air_excess(air_time: Tensor, moving: Tensor, limit: float) -> Tens
     ``air_time`` is each foot's time since it left the ground (0 in contact). A still foot pays no clearance cost,
     so a policy that freezes on three feet with a front foot up at the clearance target loses only tracking reward,
     which a local change of action cannot recover; this cost falls with any action that brings the foot down
-    earlier (RewardCfg.feet_air_excess, feet_air_limit). Measured (session 13, checkpoints/HISTORY.md): at -1.0
+    earlier (RewardCfg.feet_air_excess, feet_air_limit). Measured (docs/experiments.md): at -1.0
     with a 0.5 s limit it moved the freeze (feet down, base just past the riser) rather than removing it.
     """
     return (air_time - limit).clamp(min=0.0).sum(-1) * moving.float()
@@ -177,8 +177,9 @@ class RewardCfg:
     smoothness: float = -0.01
     power_distribution: float = -1e-6
     collision: float = 0.0                       # not in DreamWaQ's table; available for experiments
-    termination: float = 0.0                     # once, on a fall (not on a time-out), x dt; not in DreamWaQ's table:
-                                                 # with unclipped totals below 0 it keeps falling from paying
+    # once, on a fall (not on a time-out), x dt; not in DreamWaQ's table: with unclipped totals below 0 it keeps falling
+    # from paying
+    termination: float = 0.0
     feet_air_time: float = 0.0                   # legged_gym's stepping reward, not in DreamWaQ's table
     feet_air_excess: float = 0.0                 # cost_feet_air_excess: a foot held up too long (not in DreamWaQ)
     # reward curriculum (Eq. 15): initial weights w_0 of the annealed style terms (paper Table: initial weight)
@@ -188,14 +189,14 @@ class RewardCfg:
     style_action_rate: float = -1.5e-5
     style_smoothness: float = -1.5e-5
     foot_clearance_target: float = 0.12          # p^des_z [m]
-    foot_clearance_lookahead: float = 0.0        # > 0: clearance measured against the higher of the terrain under a
-                                                 # moving foot and this far ahead of it along its velocity [m]
-                                                 # (lookahead_points; 0 = DreamWaQ's term)
-    foot_clearance_speed_cap: float = 0.0        # > 0: the clearance cost's foot-speed factor is capped here [m/s]
-                                                 # (0 = DreamWaQ's, proportional to the speed)
+    # > 0: clearance measured against the higher of the terrain under a moving foot and this far ahead of it along its
+    # velocity [m] (lookahead_points; 0 = DreamWaQ's term)
+    foot_clearance_lookahead: float = 0.0
+    # > 0: the clearance cost's foot-speed factor is capped here [m/s] (0 = DreamWaQ's, proportional to the speed)
+    foot_clearance_speed_cap: float = 0.0
     feet_air_limit: float = 0.5                  # [s] air time past which feet_air_excess charges
-    only_positive: bool = True                   # clip the total at 0 (legged_gym default): with negative totals
-                                                 # and terminations, falling early would pay
+    # clip the total at 0 (legged_gym default): with negative totals and terminations, falling early would pay
+    only_positive: bool = True
 
     def __post_init__(self) -> None:
         positive = ("lin_vel_tracking", "ang_vel_tracking", "feet_air_time")

@@ -8,7 +8,8 @@ from importlib import resources
 
 @dataclass(frozen=True, kw_only=True)
 class RobotSpec:
-    """A quadruped model and its control constants (DreamWaQ++ Sec. Low-Level Control; REFERENCE section 6).
+    """A quadruped model and its control constants (DreamWaQ++ Sec. Low-Level Control; docs/reference.md, "Unitree
+    Go1").
 
     Names refer to elements of ``mjcf_path``; the scene prefixes them when it attaches the robot.
     Joint order is the action / observation order.
@@ -55,7 +56,10 @@ _LEGS = ("FL", "FR", "RL", "RR")
 
 
 def go1_spec() -> RobotSpec:
-    """Unitree Go1 (REFERENCE section 6): Kp 25, Kd 0.7, torque limits 23.7 / 23.7 / 35.55 N*m, legged_gym pose."""
+    """Unitree Go1: Kp 25, Kd 0.7, torque limits 23.7 / 23.7 / 35.55 N*m, legged_gym pose.
+
+    Parameters: docs/reference.md, "Unitree Go1".
+    """
     joints = tuple(f"{leg}_{part}_joint" for leg in _LEGS for part in ("hip", "thigh", "calf"))
     pose = []
     for leg in _LEGS:

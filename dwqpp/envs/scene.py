@@ -19,8 +19,8 @@ CONE_TYPES = ("pyramidal", "elliptic")
 class PhysicsCfg:
     """MuJoCo settings: PD at 200 Hz inside mj_step, policy at 50 Hz (DreamWaQ++ Sec. Low-Level Control).
 
-    The solver settings are the largest physics cost lever (REFERENCE section 9); the defaults were chosen with
-    ``benchmarks/sim_throughput.py`` so that trunk, head, thigh and calf contacts still register.
+    The solver settings are the largest physics cost lever (docs/reference.md, "MuJoCo facts"); the defaults were
+    chosen with ``benchmarks/sim_throughput.py`` so that trunk, head, thigh and calf contacts still register.
     """
 
     timestep: float = 0.005            # [s], 200 Hz

@@ -16,8 +16,9 @@ RAYCASTERS = ("heightmap", "mujoco")
 class SensorCfg:
     """A point-cloud sensor: its ray pattern in the sensor frame (x = optical axis, y left, z up) and its rate.
 
-    The default is the paper's RealSense D435 (87 x 58 deg field of view, mounted 45 deg down, REFERENCE section 5),
-    ray-cast at 10 Hz. P = rows * cols points per scan (chosen by ``benchmarks/inference.py``, see README).
+    The default is the paper's RealSense D435 (87 x 58 deg field of view, mounted 45 deg down; docs/reference.md,
+    "Exteroceptive sensors"), ray-cast at 10 Hz. P = rows * cols points per scan (chosen by
+    ``benchmarks/inference.py``; docs/deviations.md, "Exteroception size, chosen by measurement").
     """
 
     kind: str = "depth_camera"
@@ -100,7 +101,7 @@ def sensor_rays(cfg: SensorCfg) -> Tensor:
 
 @dataclass(frozen=True, kw_only=True)
 class HeightScanCfg:
-    """Robot-centric height grid h_t: 17 x 11 points, 0.1 m spacing, yaw-aligned (REFERENCE section 3)."""
+    """Robot-centric height grid h_t: 17 x 11 points, 0.1 m spacing, yaw-aligned (docs/reference.md, "Height grid")."""
 
     length_points: int = 17            # along the heading
     width_points: int = 11

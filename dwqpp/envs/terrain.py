@@ -1,4 +1,6 @@
-"""Procedural training / evaluation terrain: one heightfield plus axis-aligned boxes (legged_gym layout, REFERENCE §7).
+"""Procedural training / evaluation terrain: one heightfield plus axis-aligned boxes (legged_gym layout).
+
+Parameters: docs/reference.md, "Terrain".
 
 Layout (world frame, z up). Vertex (i, j) of ``hfield`` [R, C] is at (x0 + i*res, y0 + j*res): axis 0 (i) runs
 along +x, axis 1 (j) along +y. The tile grid is ``num_levels`` rows along x (difficulty d = level / (num_levels - 1),
@@ -42,7 +44,10 @@ DEFAULT_PROPORTIONS = (0.0625, 0.125, 0.125, 0.125, 0.1875, 0.1875, 0.125, 0.062
 
 @dataclass(frozen=True, kw_only=True)
 class TerrainCfg:
-    """Terrain grid (legged_gym curriculum terrain; step height scaled to 0.27 m for DreamWaQ++, REFERENCE §7)."""
+    """Terrain grid (legged_gym curriculum terrain; step height scaled to 0.27 m for DreamWaQ++).
+
+    Parameters: docs/reference.md, "Terrain".
+    """
 
     tile_types: tuple[str, ...] = DEFAULT_TYPES  # kinds that proportions refer to
     proportions: tuple[float, ...] = DEFAULT_PROPORTIONS  # share of columns per kind (normalised)
@@ -64,9 +69,10 @@ class TerrainCfg:
     obstacle_count: int = 20
     max_gap_width: float = 1.0  # at d = 1 [m]
     gap_depth: float = 1.0  # [m]
-    max_box_size: float = 2.0  # terrain boxes are cut into pieces of at most this side [m]: MuJoCo tests every robot
-                               # geom within a box's bounding sphere, so an 8 m ground box costs narrow-phase tests
-                               # against the whole robot (benchmarks/RESULTS.md); 0 keeps them whole
+    # terrain boxes are cut into pieces of at most this side [m]: MuJoCo tests every robot geom within a box's bounding
+    # sphere, so an 8 m ground box costs narrow-phase tests against the whole robot (benchmarks/RESULTS.md); 0 keeps
+    # them whole
+    max_box_size: float = 2.0
 
     def __post_init__(self) -> None:
         def need(ok: bool, msg: str) -> None:

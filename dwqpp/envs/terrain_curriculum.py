@@ -1,4 +1,6 @@
-"""Game-inspired terrain curriculum (legged_gym ``_update_terrain_curriculum``, REFERENCE §7), pure torch.
+"""Game-inspired terrain curriculum (legged_gym ``_update_terrain_curriculum``), pure torch.
+
+Parameters: docs/reference.md, "Terrain curriculum".
 
 Each robot holds a terrain level (grid row, difficulty) and a column (tile kind). At its reset a robot that walked
 more than half a tile is promoted, one that walked less than half its commanded distance is demoted, a robot that

@@ -1,4 +1,4 @@
-"""Per-type terrain tile builders on the height-map lattice (legged_gym terrain tiles, REFERENCE §7).
+"""Per-type terrain tile builders on the height-map lattice (legged_gym terrain tiles; docs/reference.md, "Terrain").
 
 A tile is ``n`` lattice cells on a side (``n + 1`` vertices), cell size ``res``. Its builder returns a
 :class:`TileGeom`: vertex heights (the heightfield part) and axis-aligned boxes given as half-open *cell* index

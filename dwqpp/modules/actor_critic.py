@@ -5,7 +5,7 @@
 
 v_t is the estimated or the ground-truth body velocity (AdaBoot, Eq. 7, decides outside); z_t is z^pe (DreamWaQ++)
 or z^p (blind DreamWaQ). MLPs are 512-256-128 ELU by default (legged_gym); 256-128-64 halves the PPO update on CPU
-(REFERENCE section 6).
+(docs/reference.md, "Measured costs").
 """
 
 from __future__ import annotations
@@ -73,8 +73,8 @@ class Actor(nn.Module):
         """State-independent std exp(log_std) broadcast to ``loc`` [N, 12], within [``min_std``, ``max_std``] when set.
 
         The bounds (``ActorCriticCfg.min_std`` / ``max_std``, not in the paper) hold the exploration noise below or
-        above a level whatever the entropy bonus and the policy gradient do to log_std (session 19, README
-        "Deviations"). A joint's log_std gets no gradient while its std is held at a bound.
+        above a level whatever the entropy bonus and the policy gradient do to log_std (docs/deviations.md,
+        "Bounds on the action std"). A joint's log_std gets no gradient while its std is held at a bound.
         """
         std = self.log_std.exp()                                                         # [12]
         if self.min_std > 0.0 or self.max_std > 0.0:

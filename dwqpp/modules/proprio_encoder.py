@@ -10,7 +10,7 @@ Choices (paper silent):
 - The velocity head reads mu_p (``velocity_input="mu"``, default), FC 256 ELU -> 3. The paper says "z^p is used ...
   for body velocity estimation via an additional estimation layer"; reading the *sampled* z^p (``"z"``) collapses
   the estimator under beta = 5: the KL pushes sigma_p to 1, the sample is then noise, and v_hat fell to a constant
-  (measured on the blind checkpoint of session 2: v_hat_x 0.28-0.29 m/s whatever the true 0.36-0.71 m/s, KL 4e-4).
+  (measured on an early blind checkpoint: v_hat_x 0.28-0.29 m/s whatever the true 0.36-0.71 m/s, KL 4e-4).
   The mean keeps the information at almost no KL cost (a small mean shift, amplified by the head), as in the
   original DreamWaQ CENet, whose velocity head is deterministic.
 - The decoder reads [z^p, v_hat] as in DreamWaQ, without detaching v_hat; MLP 64-128 ELU (DreamWaQ ports).

@@ -30,14 +30,14 @@ def adapt_beta(beta: Tensor, recon: Tensor, *, delta: float, tau: float, beta_mi
 @dataclass(frozen=True, kw_only=True)
 class AdaptiveBetaCfg:
     """β schedule of one β-VAE (DreamWaQ++ Eq. 10-11). The paper gives only β = 5 (fixed, L^p_VAE); δ, τ, β_min and
-    β_max are ours (REFERENCE section 3).
+    β_max are ours (docs/reference.md, "Adaptive beta").
 
     The defaults are sized for the height reconstruction L^e (MSE of h_t in [m²]): τ = (5 cm)² tolerates a 5 cm RMS
-    error, of the order of the "medium" point-cloud noise (REFERENCE section 5). δ = 0.05 / τ fixes the speed in units
-    of τ: β rises by at most 5 % per iteration (L_recon = 0), falls by 5 % at L_recon = 2τ, and collapses to β_min in a
-    few iterations while the reconstruction is still poor (L_recon >> τ, early training). [β_min, β_max] = [0.1, 10]
-    spans two decades around the paper's β = 5; β_min > 0 keeps some prior pull (KL averaged over dims, REFERENCE
-    section 3). See :func:`proprio_beta_cfg` for the L^p_VAE defaults.
+    error, of the order of the "medium" point-cloud noise (docs/reference.md, "Observation noise"). δ = 0.05 / τ
+    fixes the speed in units of τ: β rises by at most 5 % per iteration (L_recon = 0), falls by 5 % at L_recon = 2τ,
+    and collapses to β_min in a few iterations while the reconstruction is still poor (L_recon >> τ, early training).
+    [β_min, β_max] = [0.1, 10] spans two decades around the paper's β = 5; β_min > 0 keeps some prior pull (KL
+    averaged over dims, docs/reference.md, "KL reduction"). See :func:`proprio_beta_cfg` for the L^p_VAE defaults.
     """
 
     adaptive: bool = True  # False: β stays at beta_init (the paper's fixed β for L^p_VAE)

@@ -62,8 +62,8 @@ def contrastive_loss(
 
 @dataclass(frozen=True, kw_only=True)
 class ContrastiveLossCfg:
-    """Contrastive loss (DreamWaQ++ Eq. 12). λ and m are not given by the paper (REFERENCE section 3): λ = 0.5 weighs
-    attraction and repulsion equally, m = 1 is the half-width of the U[-1, 1] negatives.
+    """Contrastive loss (DreamWaQ++ Eq. 12). λ and m are not given by the paper (docs/reference.md, "Contrastive
+    loss"): λ = 0.5 weighs attraction and repulsion equally, m = 1 is the half-width of the U[-1, 1] negatives.
 
     ``detach_anchor``: the paper's anchor is the critic's privileged latent, trained by the value loss; when g_θh is
     used by this loss only, detaching keeps it a fixed random embedding of h_t (a random-network target). Training g

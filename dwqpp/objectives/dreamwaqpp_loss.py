@@ -35,7 +35,8 @@ from dwqpp.objectives.versatility import VersatilityLoss, VersatilityLossCfg
 
 @dataclass(frozen=True, kw_only=True)
 class ClipPPOCfg:
-    """Clipped PPO (Schulman 2017, Eq. 7; DreamWaQ++ Eq. 1) with legged_gym's settings (REFERENCE section 7)."""
+    """Clipped PPO (Schulman 2017, Eq. 7; DreamWaQ++ Eq. 1) with legged_gym's settings (docs/reference.md, "PPO
+    settings")."""
 
     clip_epsilon: float = 0.2  # ε of the ratio clip
     entropy_coeff: float = 0.01  # weight of -H(π)

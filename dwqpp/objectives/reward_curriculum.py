@@ -8,8 +8,8 @@ from dataclasses import dataclass
 import torch
 from torch import Tensor, nn
 
-# Initial weights w_0 (paper Table "Initial weight w_0 for selected style rewards"; REFERENCE section 4), keyed by the
-# term names of ``dwqpp.envs.rewards.RewardCfg``; before the x dt scaling the env applies.
+# Initial weights w_0 (paper Table "Initial weight w_0 for selected style rewards"; docs/reference.md, "Reward
+# curriculum"), keyed by the term names of ``dwqpp.envs.rewards.RewardCfg``; before the x dt scaling the env applies.
 STYLE_WEIGHTS_W0: tuple[tuple[str, float], ...] = (
     ("style_joint_torque", -5e-6),
     ("style_joint_vel", -6e-6),

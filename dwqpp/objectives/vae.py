@@ -38,8 +38,8 @@ class BetaVAETerms(NamedTuple):
 def beta_vae_loss(x_hat: Tensor, x: Tensor, mu: Tensor, sigma: Tensor, beta: Tensor | float) -> BetaVAETerms:
     """L = MSE(x̃, x) + β·KL(q(z | ·) ‖ N(0, I)) (DreamWaQ++ Eq. 8 with x = o_{t+1}, Eq. 9 with x = h_t).
 
-    Both the MSE and the KL are averaged over their feature / latent dims (REFERENCE section 3): a sum over the Z latent
-    dims would multiply β by Z and collapse the posterior.
+    Both the MSE and the KL are averaged over their feature / latent dims (docs/reference.md, "KL reduction"): a sum
+    over the Z latent dims would multiply β by Z and collapse the posterior.
 
     Args:
         x_hat: reconstruction x̃ (õ_{t+1} [N, 45] or h̃_t [N, 187]).

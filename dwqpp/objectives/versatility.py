@@ -94,7 +94,7 @@ class VersatilityLossCfg:
     ridge: float = 1e-3  # diagonal ridge of the Gaussian fit
     knn_k: int = 3  # k of the k-NN estimator
     knn_max_samples: int = 2048  # the k-NN estimator uses the first M samples of the (shuffled) minibatch: O(M²)
-    per_dim: bool = True  # divide entropies by Z (nats per latent dim, like the dim-averaged KL of REFERENCE §3)
+    per_dim: bool = True  # divide entropies by Z (nats per latent dim, like the KL: docs/reference.md, "KL reduction")
 
     def __post_init__(self) -> None:
         if not self.weight >= 0.0:

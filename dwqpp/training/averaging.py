@@ -1,10 +1,10 @@
 """Exponential moving average of the trained weights (Polyak averaging), kept beside the PPO iterates.
 
 Not in the paper. On this project's CPU budget the policy of one run swings between checkpoints: the 10 cm stair
-success of session 7's branch read 19.5, 7.0, 7.8, 27.3, 22.7, 35.9 and 63.3 % over its last 545 iterations
-(``benchmarks/eval_spread_steps``), and uniform averages of those checkpoints' weights read 44.9-56.2 %
-(``checkpoints/HISTORY.md``). The average is only read (evaluation, export, play); PPO keeps stepping the raw
-weights, so turning it on does not change the training trajectory.
+success of one branch of the stairs phase read 19.5, 7.0, 7.8, 27.3, 22.7, 35.9 and 63.3 % over its last 545
+iterations, and uniform averages of those checkpoints' weights read 44.9-56.2 % (``docs/experiments.md``). The
+average is only read (evaluation, export, play); PPO keeps stepping the raw weights, so turning it on does not change
+the training trajectory.
 
 After every iteration, for each trained parameter theta (Polyak & Juditsky 1992):
 
@@ -20,6 +20,8 @@ from pathlib import Path
 
 import torch
 from torch import Tensor, nn
+
+from dwqpp.training.checkpoint import read_state, resolve_checkpoint
 
 
 def polyak_(avg: list[Tensor], new: list[Tensor], decay: float) -> None:
@@ -80,7 +82,7 @@ def average_checkpoints(paths: list[str | Path]) -> dict:
     """
     if len(paths) < 2:
         raise ValueError(f"need at least 2 checkpoints to average, got {len(paths)}")
-    states = [torch.load(p, map_location="cpu", weights_only=False) for p in paths]
+    states = [read_state(resolve_checkpoint(p)) for p in paths]
     base = states[-1]
     model = {}
     for k, v in base["model"].items():

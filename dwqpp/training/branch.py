@@ -6,7 +6,7 @@ copies the checkpoint to ``OUT_DIR/checkpoint.pt`` and, where ``SRC``'s folder h
 resumed trainer drops the rows past the checkpoint's iteration). A resume restores every random generator (the
 shuffle, the policy noise, the env, the transforms), so one command repeats a run draw for draw; ``--reseed`` empties
 the saved generator states, and the resumed run's generators start from its own ``--seed`` instead: a replicate of
-the same schedule with other draws, to measure the spread between branches (README "What remains").
+the same schedule with other draws, to measure the spread between branches (docs/experiments.md).
 """
 
 from __future__ import annotations
@@ -15,9 +15,7 @@ import argparse
 import shutil
 from pathlib import Path
 
-import torch
-
-from dwqpp.training.checkpoint import save_state
+from dwqpp.training.checkpoint import read_state, save_state
 
 
 def branch_checkpoint(src: Path, out_dir: Path, *, reseed: bool = False) -> Path:
@@ -28,7 +26,7 @@ def branch_checkpoint(src: Path, out_dir: Path, *, reseed: bool = False) -> Path
     dst = out_dir / "checkpoint.pt"
     if dst.exists():
         raise FileExistsError(f"out_dir: {dst} exists; resume that run with --resume or choose another out_dir")
-    state = torch.load(src, map_location="cpu", weights_only=False)
+    state = read_state(src)
     if "generators" not in state:
         raise ValueError(f"src: {src} is not a training checkpoint (no 'generators' entry)")
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -19,6 +19,99 @@ if TYPE_CHECKING:
 FORMAT_VERSION = 1
 
 
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be used; the message names the file and says what to do."""
+
+
+def resolve_checkpoint(path: str | Path) -> Path:
+    """A checkpoint file, or a run folder (a training run's ``--out-dir``) holding ``checkpoint.pt``."""
+    path = Path(path)
+    if path.is_dir():
+        if not (path / "checkpoint.pt").exists():
+            raise CheckpointError(f"{path} is a folder without checkpoint.pt: give a checkpoint file or a run folder")
+        return path / "checkpoint.pt"
+    if not path.exists():
+        raise CheckpointError(f"checkpoint {path} does not exist")
+    return path
+
+
+def read_state(path: Path) -> dict:
+    """The dict a checkpoint file holds; :class:`CheckpointError` (one line, naming the file) when it is unusable."""
+    try:
+        state = torch.load(path, map_location="cpu", weights_only=False)
+    except Exception as e:                    # truncated (a killed write), empty, or not a torch file at all
+        reason = str(e).strip().splitlines()[0][:120] if str(e).strip() else "no detail"
+        raise CheckpointError(f"{path} is not a readable checkpoint ({type(e).__name__}: {reason}); a run keeps the "
+                              f"one before as {previous_checkpoint(path).name}") from None
+    if not isinstance(state, dict) or "model" not in state or "config_obj" not in state:
+        raise CheckpointError(f"{path} is a torch file but not a dwqpp checkpoint (no model and config entries)")
+    if state.get("format") != FORMAT_VERSION:
+        raise CheckpointError(f"{path}: checkpoint format {state.get('format')} is not {FORMAT_VERSION}, the format "
+                              "this version reads")
+    return state
+
+
+# Config fields that size the run or its networks: a resume whose command line gives other values (another preset,
+# say) would silently train another run from this one's weights, or fail deep inside load_state_dict.
+SIZE_FIELDS = ("env.num_envs", "ppo.steps_per_env", "blind", "context", "actor_critic.actor_hidden",
+               "actor_critic.critic_hidden", "obs.history", "obs.memory.num_scans", "env.sensor.kind",
+               "env.sensor.rows", "env.sensor.cols")
+
+
+def _field(config: dict, dotted: str):
+    for part in dotted.split("."):
+        config = config.get(part) if isinstance(config, dict) else None
+    return config
+
+
+def size_mismatches(saved: dict, cfg: TrainCfg) -> list[str]:
+    """``field: saved -> now`` for each :data:`SIZE_FIELDS` entry where ``cfg`` differs from a checkpoint's config."""
+    now = dataclasses.asdict(cfg)
+    out = []
+    for f in SIZE_FIELDS:
+        a, b = _field(saved, f), _field(now, f)
+        if a is not None and _plain(a) != _plain(b):
+            out.append(f"{f}: {a} -> {b}" if not isinstance(a, dict) else
+                       f"{f}.{next(k for k in a if _plain(a[k]) != _plain((b or {}).get(k)))} differs")
+    return out
+
+
+def _plain(v):
+    return [_plain(x) for x in v] if isinstance(v, (list, tuple)) else v
+
+
+def resume_source(cfg: TrainCfg) -> tuple[Path, dict] | None:
+    """The checkpoint a ``resume=True`` run continues, read and checked before any work starts.
+
+    None (a fresh run) only with ``cfg.fresh_if_missing`` when ``out_dir`` holds no checkpoint. An unreadable
+    ``checkpoint.pt`` falls back to ``checkpoint.prev.pt`` with a warning; a checkpoint whose run had other sizes
+    (:data:`SIZE_FIELDS`) is refused unless ``cfg.resume_override``.
+    """
+    path = Path(cfg.out_dir) / "checkpoint.pt"
+    if not path.exists():
+        if cfg.fresh_if_missing:
+            return None
+        raise CheckpointError(f"--resume: no checkpoint at {path}; check --out-dir, or add --fresh-if-missing to "
+                              "start a new run there")
+    try:
+        state = read_state(path)
+    except CheckpointError as e:
+        prev = previous_checkpoint(path)
+        if not prev.exists():
+            raise
+        try:
+            state = read_state(prev)
+        except CheckpointError as e_prev:
+            raise CheckpointError(f"{e}; {e_prev}") from None
+        warnings.warn(f"{e}: resuming from {prev} (iteration {state['iteration']}) instead", stacklevel=2)
+        path = prev
+    bad = size_mismatches(state.get("config", {}), cfg)
+    if bad and not cfg.resume_override:
+        raise CheckpointError(f"--resume: {path} was trained with other sizes ({'; '.join(bad)}); give the command "
+                              "line it was trained with (its --preset and size flags), or add --resume-override")
+    return path, state
+
+
 def _generators(trainer: Trainer) -> dict[str, torch.Generator]:
     gens = {"shuffle": trainer.shuffle, "noise": trainer.agent.noise.generator, "env": trainer.base_env._gen}
     for i, t in enumerate(trainer.env.transform):
@@ -73,11 +166,12 @@ def previous_checkpoint(path: Path) -> Path:
     return path.with_suffix(".prev" + path.suffix)
 
 
-def load_checkpoint(path: Path, trainer: Trainer) -> None:
-    """Restore what :func:`save_checkpoint` wrote into a freshly built trainer of the same config."""
-    state = torch.load(path, map_location="cpu", weights_only=False)
-    if state.get("format") != FORMAT_VERSION:
-        raise ValueError(f"{path}: checkpoint format {state.get('format')} != {FORMAT_VERSION}")
+def load_checkpoint(path: Path, trainer: Trainer, state: dict | None = None) -> None:
+    """Restore what :func:`save_checkpoint` wrote into a freshly built trainer of the same config.
+
+    ``state``: the file's content where the caller has read it already (:func:`resume_source`).
+    """
+    state = read_state(path) if state is None else state
     configured = {k: v.clone() for k, v in trainer.loss.state_dict().items() if k in CONFIG_BUFFERS}
     trainer.loss.load_state_dict(state["model"])
     _keep_configured_coefficients(trainer, configured, state["model"], path)
@@ -120,8 +214,8 @@ def load_checkpoint(path: Path, trainer: Trainer) -> None:
 
 
 # TorchRL's ClipPPOLoss keeps its coefficients as buffers, so they are in the state dict: loaded as they are, a
-# checkpoint's values would silently override the resuming command line (--loss.ppo.entropy-coeff 0 trained with
-# 0.01 until session 16 noticed). They are configuration, not state: the config's values are kept.
+# checkpoint's values would silently override the resuming command line (a resume with --loss.ppo.entropy-coeff 0
+# once trained with the checkpoint's 0.01 unnoticed). They are configuration, not state: the config's values are kept.
 CONFIG_BUFFERS = ("ppo.entropy_coeff", "ppo.critic_coeff", "ppo.clip_epsilon", "ppo.clip_value")
 
 
@@ -150,18 +244,16 @@ def load_policy_state(path: str | Path, weights: str = "auto") -> tuple[dict, Tr
 
 
 def read_policy(path: str | Path, weights: str = "auto") -> tuple[dict, TrainCfg, str]:
-    """(model state_dict, training config, which weights) of a checkpoint, read once.
+    """(model state_dict, training config, which weights) of a checkpoint (a file or a run folder), read once.
 
     ``weights``: ``"raw"`` the PPO iterate, ``"ema"`` the moving average of the weights (``ppo.ema_decay``; an error
     if the run kept none), ``"auto"`` the average where there is one, else the iterate. The third element names
     what was read, for reports: ``"raw"`` or ``"ema (decay D)"``.
     """
-    path = Path(path)
     if weights not in WEIGHTS:
         raise ValueError(f"weights must be one of {WEIGHTS}, got {weights!r}")
-    if not path.exists():
-        raise FileNotFoundError(f"checkpoint {path} does not exist")
-    state = torch.load(path, map_location="cpu", weights_only=False)
+    path = resolve_checkpoint(path)
+    state = read_state(path)
     if weights == "ema" and "model_ema" not in state:
         raise ValueError(f"{path} holds no weight average (trained with ppo.ema_decay = 0); use weights 'raw'")
     if weights != "raw" and "model_ema" in state:
@@ -169,7 +261,7 @@ def read_policy(path: str | Path, weights: str = "auto") -> tuple[dict, TrainCfg
     return state["model"], _upgrade_config(state["config_obj"]), "raw"
 
 
-OLD_BOX_WINDOW = (1.5, 0.75)   # BoxSlotCfg (window, refresh) default before session 4
+OLD_BOX_WINDOW = (1.5, 0.75)   # BoxSlotCfg (window, refresh) default before the window was narrowed
 
 
 def _upgrade_config(cfg: TrainCfg) -> TrainCfg:
@@ -177,9 +269,9 @@ def _upgrade_config(cfg: TrainCfg) -> TrainCfg:
 
     A pickled frozen dataclass without a later field would silently read the class default instead.
     """
-    if "velocity_input" not in vars(cfg.context):    # before session 3 the velocity head read the sampled z^p
+    if "velocity_input" not in vars(cfg.context):    # written before velocity_input: the head read the sampled z^p
         object.__setattr__(cfg.context, "velocity_input", "z")
-    if "action_clip" not in vars(cfg.env):           # before session 10 actions reached the robot unclamped
+    if "action_clip" not in vars(cfg.env):           # written before actions were clamped
         object.__setattr__(cfg.env, "action_clip", 0.0)
     slots = cfg.env.box_slots
     if slots is not None and (slots.window, slots.refresh) == OLD_BOX_WINDOW:

@@ -26,25 +26,30 @@ COLLECTORS = ("local", "ray")     # TrainCfg.collector
 
 @dataclass(frozen=True, kw_only=True)
 class PPOCfg:
-    """PPO schedule (legged_gym / rsl_rl defaults, REFERENCE section 7); loss coefficients live in ``loss.ppo``."""
+    """PPO schedule (legged_gym / rsl_rl defaults, docs/reference.md, "PPO settings"); loss coefficients live in
+    ``loss.ppo``."""
 
     steps_per_env: int = 24          # T, rollout length per iteration
     epochs: int = 5
     minibatches: int = 4
-    chunk: int = 1024                # minibatches are processed in sub-batches of this size (gradient accumulation):
-                                     # the PointNet's activations then stay in cache (about 1.4x faster on CPU)
+    # minibatches are processed in sub-batches of this size (gradient accumulation): the PointNet's activations then
+    # stay in cache (about 1.4x faster on CPU)
+    chunk: int = 1024
     lr: float = 1e-3                 # Adam step size (the starting one when desired_kl > 0)
     desired_kl: float = 0.01         # adaptive learning rate on the approximate KL; 0 keeps lr fixed
-    max_kl: float = 0.0              # trust-region guard: a minibatch measuring KL(rollout policy || policy now) above
-                                     # this undoes the last optimizer step and ends the iteration's update; 0 = off
+    # trust-region guard: a minibatch measuring KL(rollout policy || policy now) above this undoes the last optimizer
+    # step and ends the iteration's update; 0 = off
+    max_kl: float = 0.0
     gamma: float = 0.99              # discount
     lmbda: float = 0.95              # GAE lambda
     max_grad_norm: float = 1.0
-    fused: bool = True               # the update's loss on plain tensors (objectives/fused_loss.py); False: the TorchRL
-                                     # LossModule path (ClipPPOLoss over tensordicts), the same numbers, slower
+    # the update's loss on plain tensors (objectives/fused_loss.py); False: the TorchRL LossModule path (ClipPPOLoss
+    # over tensordicts), the same numbers, slower
+    fused: bool = True
     compile: bool = False            # torch.compile the actor and critic networks of the fused update (inductor)
-    ema_decay: float = 0.0           # weight average for evaluate/export/play: 0 off, 0.99 = mean age 99 iterations
-                                     # (training/averaging.py; PPO's own iterates are left as they are)
+    # weight average for evaluate/export/play: 0 off, 0.99 = mean age 99 iterations (training/averaging.py; PPO's own
+    # iterates are left as they are)
+    ema_decay: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("steps_per_env", "epochs", "minibatches", "chunk"):
@@ -84,8 +89,9 @@ class ObsPipelineCfg:
 class TrainCfg:
     """One training run. ``python recipes/dreamwaqpp.py --help`` lists every field."""
 
-    # CPU budget choices (README "Deviations"): the total is not clipped at 0 (clipping erased the learning signal
-    # under exploration noise) and a fall costs once instead; forward-biased commands (the evaluation protocol's).
+    # CPU budget choices (docs/deviations.md, "Rewards of the CPU preset"): the total is not clipped at 0 (clipping
+    # erased the learning signal under exploration noise) and a fall costs once instead; forward-biased commands (the
+    # evaluation protocol's).
     env: QuadrupedCfg = QuadrupedCfg(num_envs=512, rewards=RewardCfg(feet_air_time=1.0, only_positive=False,
                                                                      termination=-50.0),
                                      commands=CommandCfg(lin_vel_x=(0.0, 1.0), lin_vel_y=(-0.3, 0.3),
@@ -95,26 +101,32 @@ class TrainCfg:
     actor_critic: ActorCriticCfg = ActorCriticCfg(init_std=1.0, actor_hidden=(256, 128, 64),
                                                   critic_hidden=(256, 128, 64))   # 2x cheaper update on CPU
     loss: DreamWaQppLossCfg = DreamWaQppLossCfg()
-    # fixed lr: the KL-adaptive schedule fell to 1e-5 and stalled (README); the trust-region guard instead: a run
-    # without it diverged after iteration-mean KLs of 0.24, 0.62, 817; with it, 873 iterations had largest minibatch
-    # KLs of 0.04-0.58 (mostly 0.05-0.13) and it fired in 7; the update compiled (about a minute at the start)
+    # fixed lr: the KL-adaptive schedule fell to 1e-5 and stalled; the trust-region guard instead: a run without it
+    # diverged after iteration-mean KLs of 0.24, 0.62, 817; with it, 873 iterations had largest minibatch KLs of
+    # 0.04-0.58 (mostly 0.05-0.13) and it fired in 7 (docs/deviations.md, "Learning rate", "Trust-region guard");
+    # the update compiled (about a minute at the start)
     ppo: PPOCfg = PPOCfg(desired_kl=0.0, max_kl=0.3, compile=True)
     reward_curriculum: RewardCurriculumCfg = RewardCurriculumCfg()
     blind: bool = False              # DreamWaQ baseline: no exteroception at all
-    latent_noise: float = 0.0        # eps scale of the rollout latents: 1 = z ~ N(mu, sigma) (paper), 0 = z = mu:
-                                     # sampled latents collapsed to the prior under beta = 5 and beta_e -> 10 and
-                                     # the actor then read noise (README "Deviations"); the means keep information
+    # eps scale of the rollout latents: 1 = z ~ N(mu, sigma) (paper), 0 = z = mu: sampled latents collapsed to the prior
+    # under beta = 5 and beta_e -> 10 and the actor then read noise (docs/deviations.md); the means keep information
+    latent_noise: float = 0.0
     iterations: int = 1500           # PPO iterations (each = num_envs * steps_per_env frames)
     seed: int = 0
     out_dir: str = "runs/dreamwaqpp"
     checkpoint_every: int = 25       # iterations between checkpoints (the last one is always written)
-    keep_every: int = 0              # keep checkpoint_it{iteration:05d}.pt every this many iterations; 0 = none
-                                     # (the checkpoints of one run, to measure their spread)
-    keep_at_end: bool = False        # also keep checkpoint_it{iteration:05d}.pt when this call ends (iterations or
-                                     # max_minutes reached): a phase's end, to branch other runs from it later
-    resume: bool = False             # continue from out_dir/checkpoint.pt
-    torch_threads: int = 0           # torch intra-op threads (0 = torch's default, one per core): the PPO update and
-                                     # the env's tensor glue; physics uses MuJoCo's own threads between them
+    # keep checkpoint_it{iteration:05d}.pt every this many iterations; 0 = none (the checkpoints of one run, to measure
+    # their spread)
+    keep_every: int = 0
+    # also keep checkpoint_it{iteration:05d}.pt when this call ends (iterations or max_minutes reached): a phase's end,
+    # to branch other runs from it later
+    keep_at_end: bool = False
+    resume: bool = False             # continue from out_dir/checkpoint.pt (checkpoint.prev.pt if that is unreadable)
+    fresh_if_missing: bool = False   # with resume: start a new run when out_dir holds no checkpoint (else an error)
+    resume_override: bool = False    # with resume: accept sizes (robots, steps, networks) other than the checkpoint's
+    # torch intra-op threads (0 = torch's default, one per core): the PPO update and the env's tensor glue; physics uses
+    # MuJoCo's own threads between them
+    torch_threads: int = 0
     max_minutes: float = 0.0         # stop (after a checkpoint) when the wall time exceeds this; 0 = no limit
     collector: str = "local"         # "local": one process; "ray": TorchRL's RayCollector (training/collect.py)
     ray_workers: int = 2             # W Ray workers, each with num_envs / W robots (collector="ray")
@@ -158,7 +170,7 @@ class TrainCfg:
 
 
 def cpu_preset() -> TrainCfg:
-    """The default: 512 robots on the full curriculum grid, sized for a 2-core CPU (README: learning curve)."""
+    """The default: 512 robots on the full curriculum grid, sized for a 2-core CPU (docs/experiments.md)."""
     return TrainCfg()
 
 
@@ -173,13 +185,14 @@ def smoke_preset() -> TrainCfg:
 
 
 def stairs_preset() -> TrainCfg:
-    """The stairs phase of ``checkpoints/dreamwaqpp_clearance/``: ``--preset stairs --resume`` after the CPU preset.
+    """Phase 4 of ``checkpoints/dreamwaqpp/``'s lineage (its model card): ``--preset stairs --resume`` after the CPU
+    preset.
 
     On top of the CPU preset: 6 of 16 columns stairs-up (flat and rough keep theirs), first stair level 2 cm, yaw-rate
     commands within +-0.25 rad/s (straighter paths out of the stair pits), and a foot-clearance cost 1,000x DreamWaQ's
     (-10) measured against the riser 0.1 m ahead of each moving foot (``RewardCfg.foot_clearance_lookahead``): the
     gait learned with DreamWaQ's term swung its hind feet 4-5 cm high on average, and a stalled robot stood with a
-    foot pressed against a riser (``checkpoints/HISTORY.md``).
+    foot pressed against a riser (``docs/experiments.md``).
     """
     base = cpu_preset()
     env = base.env
@@ -198,7 +211,7 @@ def large_preset() -> TrainCfg:
     robots over W Ray workers (4,096 / W each, W a divisor of 4,096), ``--ray-address auto`` on a running cluster.
     ``--env.backend warp --env.warp-device cuda`` steps the physics with MuJoCo Warp on a GPU (``pip install -e
     ".[gpu]"``), with the env, the observation transforms, the networks and the PPO update on that GPU too (untested
-    on a GPU so far: README "GPU backend").
+    on a GPU so far: docs/scaling.md).
     """
     return dataclasses.replace(
         TrainCfg(), env=dataclasses.replace(TrainCfg().env, num_envs=4096), context=ContextCfg(),

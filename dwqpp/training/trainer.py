@@ -22,7 +22,6 @@ from pathlib import Path
 import torch
 from tensordict import TensorDictBase
 from torchrl.objectives.value import GAE
-from torchrl.record.loggers import CSVLogger, TensorboardLogger
 from tqdm import tqdm
 
 from dwqpp.envs import layout
@@ -31,10 +30,11 @@ from dwqpp.objectives.fused_loss import FusedDreamWaQppLoss
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
 from dwqpp.training.averaging import WeightAverage
 from dwqpp.training.build import make_agent, make_env
-from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
+from dwqpp.training.checkpoint import load_checkpoint, resume_source, save_checkpoint
 from dwqpp.training.collect import make_collector, sync_collector
 from dwqpp.training.config import TrainCfg
 from dwqpp.training.curve import plot_learning_curve
+from dwqpp.training.logs import run_loggers
 
 METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_return", "episode_length",
            "track_err_xy", "terrain_level", "falls", "nonfinite_resets", "lr", "beta_p", "beta_e", "p_boot",
@@ -52,6 +52,7 @@ class Trainer:
             torch.set_num_threads(cfg.torch_threads)
         self.cfg = cfg
         self.out = Path(cfg.out_dir)
+        source = resume_source(cfg) if cfg.resume else None           # refused here, before any work starts
         self.out.mkdir(parents=True, exist_ok=True)
         self.env = make_env(cfg, seed=cfg.seed)
         self.agent = make_agent(cfg, seed=cfg.seed)
@@ -70,12 +71,12 @@ class Trainer:
         self.shuffle = torch.Generator().manual_seed(cfg.seed + 303)
         self.running_return = torch.zeros(cfg.env.num_envs)
         self.running_length = torch.zeros(cfg.env.num_envs)
-        if cfg.resume and (self.out / "checkpoint.pt").exists():
-            load_checkpoint(self.out / "checkpoint.pt", self)
+        if source is not None:
+            load_checkpoint(source[0], self, source[1])
         self.base_env.set_reward_weights(self.curriculum.weights())
         self._fields = METRICS + tuple(f"rew_{n}" for n in self.base_env.reward_term_names)   # metrics.csv columns
         self._upgrade_metrics_csv()
-        self._loggers = [CSVLogger("log", log_dir=str(self.out)), TensorboardLogger("tb", log_dir=str(self.out))]
+        self._loggers = run_loggers(self.out, self.iteration)          # no duplicate steps after a resume
 
     @property
     def base_env(self):
@@ -85,6 +86,8 @@ class Trainer:
     def run(self, on_iteration: Callable[[dict[str, float]], None] | None = None) -> list[dict[str, float]]:
         """Train until ``cfg.iterations`` (or ``cfg.max_minutes``); returns the metrics rows of this call."""
         cfg = self.cfg
+        if self.iteration >= cfg.iterations:                         # a finished run resumed: nothing to collect
+            return []
         collector = make_collector(cfg, self.env, self.agent.rollout_policy, reward_weights=self.curriculum.weights())
         rows: list[dict[str, float]] = []
         bar = tqdm(total=cfg.iterations, initial=self.iteration, desc="train", unit="it", dynamic_ncols=True)
@@ -328,3 +331,16 @@ class _StepUndo:
             self.optim.state.clear()
             return
         torch._foreach_copy_(self._tensors(), self._buf)
+
+
+def summary(trainer: Trainer, rows: list[dict[str, float]]) -> str:
+    """One line for the end of a recipe's training call: where the run stands, or why it did nothing."""
+    ck = trainer.out / "checkpoint.pt"
+    if not rows:
+        return (f"{ck}: already at iteration {trainer.iteration} of {trainer.cfg.iterations}, nothing to train; raise "
+                "--iterations to continue")
+    last = rows[-1]
+    return (f"iteration {int(last['iteration'])}, {int(last['frames'])} frames, {last['wall_s'] / 60:.1f} min: "
+            f"reward/step {last['reward_per_step']:.4f}, xy tracking error {last['track_err_xy']:.3f} m/s, "
+            f"terrain level {last['terrain_level']:.2f}; checkpoint {ck}")
+

@@ -58,5 +58,5 @@ def test_branch_refuses_to_overwrite_and_non_checkpoints(tmp_path) -> None:
     with pytest.raises(FileNotFoundError, match="src"):
         branch_checkpoint(tmp_path / "missing.pt", tmp_path / "c")
     torch.save({"weights": torch.zeros(1)}, tmp_path / "weights.pt")
-    with pytest.raises(ValueError, match="not a training checkpoint"):
+    with pytest.raises(ValueError, match=r"weights\.pt is a torch file but not a dwqpp checkpoint"):
         branch_checkpoint(tmp_path / "weights.pt", tmp_path / "d")

@@ -9,7 +9,7 @@ from dwqpp.training.config import TrainCfg
 def test_old_config_keeps_the_sampled_velocity_input() -> None:
     cfg = TrainCfg()
     assert cfg.context.velocity_input == "mu"
-    object.__delattr__(cfg.context, "velocity_input")     # what unpickling a pre-session-3 ContextCfg gives
+    object.__delattr__(cfg.context, "velocity_input")     # what unpickling an older ContextCfg gives
     assert cfg.context.velocity_input == "mu"              # the class default would silently change the networks
     assert _upgrade_config(cfg).context.velocity_input == "z"
     fresh = TrainCfg()
@@ -17,7 +17,7 @@ def test_old_config_keeps_the_sampled_velocity_input() -> None:
 
 
 def test_old_box_window_is_replaced_and_a_chosen_one_kept() -> None:
-    """The pre-session-4 default window (1.5 m / 0.75 m) overflowed the box slots: loading takes the new default."""
+    """The earlier default window (1.5 m / 0.75 m) overflowed the box slots: loading takes the new default."""
     import dataclasses
 
     from dwqpp.envs.box_slots import BoxSlotCfg
@@ -122,14 +122,14 @@ def test_old_config_keeps_unclamped_actions() -> None:
     cfg = TrainCfg()
     cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env))   # a copy: TrainCfg's default env is shared
     assert cfg.env.action_clip == 10.0
-    object.__delattr__(cfg.env, "action_clip")             # what unpickling a pre-session-10 QuadrupedCfg gives
+    object.__delattr__(cfg.env, "action_clip")             # what unpickling an older QuadrupedCfg gives
     assert _upgrade_config(cfg).env.action_clip == 0.0
     assert _upgrade_config(TrainCfg()).env.action_clip == 10.0
 
 
 def test_resume_uses_the_configured_loss_coefficients(tmp_path) -> None:
     """ClipPPOLoss keeps its coefficients as buffers (in the state dict); a resume with other values trains with
-    those (session 16: --loss.ppo.entropy-coeff 0 at a resume had trained with the checkpoint's 0.01), warned."""
+    those (before the fix, --loss.ppo.entropy-coeff 0 at a resume trained with the checkpoint's 0.01), warned."""
     import dataclasses
     import warnings
 

@@ -1,8 +1,8 @@
 """`--help` documents each field with its own comment (tyro reads the comments of the config dataclasses).
 
 tyro takes a field's inline comment, else the comment lines just above it. A field without an inline comment that
-follows a wrapped inline comment therefore shows the previous field's second line as its help (``--ppo.lr`` read
-"the PointNet's activations then stay in cache" until session 11).
+follows a wrapped inline comment therefore shows the previous field's second line as its help (``--ppo.lr`` once
+read "the PointNet's activations then stay in cache").
 """
 
 from __future__ import annotations
@@ -56,6 +56,19 @@ def stolen_help(cls: type) -> list[tuple[str, str]]:
     return pairs
 
 
+def cut_help(cls: type) -> list[str]:
+    """Fields whose inline comment goes on over the next lines: tyro shows the first line only, cut mid-sentence."""
+    lines = inspect.getsource(cls).splitlines()
+    names = {f.name for f in dataclasses.fields(cls)}
+    cut = []
+    for i, line in enumerate(lines[:-1]):
+        m, c = _FIELD.match(line), _COMMENT.match(lines[i + 1])
+        if (m and m.group(2) in names and m.group(3) and c and len(c.group(1)) > len(m.group(1))
+                and not _FIELD.match(lines[i + 1])):
+            cut.append(m.group(2))
+    return cut
+
+
 CLASSES = sorted(_config_classes(TrainCfg, set()), key=lambda c: c.__name__)
 
 
@@ -73,12 +86,31 @@ def test_checker_finds_a_wrapped_comment():
                     2)      # two lines
 
     assert stolen_help(Bad) == [("a", "b")]
+    assert cut_help(Bad) == ["a"]
     assert stolen_help(Wrapped) == [("a", "its own next line")]
 
 
 @pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
 def test_no_field_shows_its_neighbours_help(cls):
     assert stolen_help(cls) == []
+
+
+@pytest.mark.parametrize("cls", CLASSES, ids=lambda c: c.__name__)
+def test_no_field_help_is_cut_mid_sentence(cls):
+    assert cut_help(cls) == [], "write a comment longer than its line above the field, not after it"
+
+
+@pytest.mark.parametrize("recipe", ["dreamwaqpp", "dreamwaq"])
+def test_recipe_help_lists_the_presets_and_whole_comments(recipe, capsys, monkeypatch):
+    from pathlib import Path
+
+    monkeypatch.syspath_prepend(str(Path(__file__).resolve().parents[2] / "recipes"))
+    module = __import__(recipe)
+    with pytest.raises(SystemExit):
+        module.parse(["--help"])
+    words = " ".join(capsys.readouterr().out.replace("│", " ").split())
+    assert "--preset {cpu,large,smoke,stairs}" in words
+    assert "sampled latents collapsed to the prior" in words          # a comment's second line reaches --help
 
 
 def test_ppo_lr_help_is_its_own(capsys):

@@ -1,4 +1,4 @@
-<!-- Unitree Go1, written for dwqpp from public parameters (shared/REFERENCE.md section 6).
+<!-- Unitree Go1, written for dwqpp from public parameters (docs/reference.md, "Unitree Go1").
      Collision primitives only: box trunk, sphere head, capsule thighs and calves, sphere feet (hips: visual only).
      PD control runs inside mj_step as position servos: force = s*Kp*(q* - q) - s*Kd*qd, clamped to the torque limit,
      so the 200 Hz PD loop needs no Python (the env sets ctrl = q* once per 50 Hz policy step). -->
