@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import torch
@@ -73,6 +74,23 @@ class ObsTransform(Transform):
 
     def _call(self, next_tensordict: TensorDictBase) -> TensorDictBase:
         raise NotImplementedError(f"{type(self).__name__} is driven by _step and _reset only")
+
+    def need(self, td: TensorDictBase, key: str) -> Tensor:
+        """``td[key]``, or a KeyError that names the key, the config field holding it and the keys the env wrote."""
+        value = td.get(key, None)
+        if value is None:
+            cfg = getattr(self, "cfg", None)
+            fields = [f.name for f in dataclasses.fields(cfg) if getattr(cfg, f.name) == key] if cfg else []
+            where = f" ({type(cfg).__name__}.{fields[0]})" if fields else ""
+            raise KeyError(f"{type(self).__name__}: no {key!r}{where} in the tensordict, which holds "
+                           f"{sorted(str(k) for k in td.keys())}; set the field to the env's key")
+        return value
+
+    def env_dt(self) -> float | None:
+        """The control period of the env this transform is attached to (its base env's ``dt``), if it says."""
+        parent = self.parent
+        dt = getattr(getattr(parent, "base_env", None), "dt", None) if parent is not None else None
+        return float(dt) if isinstance(dt, (int, float)) else None
 
     def _state_ready(self, buf: Tensor, n: int, rows: Tensor) -> bool:
         """True when buffer ``buf`` holds ``n`` rows; False when it must be (re)allocated, which needs a full reset."""

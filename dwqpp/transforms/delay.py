@@ -91,20 +91,33 @@ class ProprioDelay(ObsTransform):
     def _process(self, td: TensorDictBase) -> TensorDictBase:
         if not self.active:
             return td
-        sub = td.get(self.cfg.substeps_key)                                # [N, S, D]
+        sub = self.need(td, self.cfg.substeps_key)                                # [N, S, D]
         newest = torch.zeros(sub.shape[-1], dtype=torch.bool, device=sub.device)
         for a, b in self.cfg.newest_slices:
             newest[a:b] = True
         return td.set(self.cfg.proprio_key, delay_select(sub, self.d, newest))
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        sub = tensordict_reset.get(self.cfg.substeps_key)
+        sub = self.need(tensordict_reset, self.cfg.substeps_key)
         n = sub.shape[0]
         rows = reset_rows(tensordict, n, sub.device)
-        if not self._state_ready(self.d, n, rows):
+        if not self._state_ready(self.d, n, rows):                         # the first reset: check the env
+            self._check_env(sub)
             self.d = torch.zeros(n, dtype=torch.long, device=sub.device)
         self.d = torch.where(rows, self._sample(n, sub.device), self.d)
         return self._process(tensordict_reset)
+
+    def _check_env(self, sub: Tensor) -> None:
+        c, name = self.cfg, type(self).__name__
+        if sub.dim() != 3 or sub.shape[1] != c.substeps:
+            raise ValueError(f"{name}: {c.substeps_key!r} must be [N, S, D] with S = DelayCfg.substeps = {c.substeps}, "
+                             f"got {tuple(sub.shape)}")
+        d = sub.shape[-1]
+        outside = [sl for sl in c.newest_slices if sl[1] > d]
+        if outside:
+            raise ValueError(f"{name}: DelayCfg.newest_slices {outside} reach past the observation's D = {d} channels "
+                             "(the defaults are the Go1's command and last-action slices); give your env's slices, or "
+                             "() for none")
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         if self.cfg.per_step:

@@ -71,7 +71,8 @@ class ExteroFailure(ObsTransform):
     def __init__(self, cfg: FailureCfg = FailureCfg(), *, generator: torch.Generator) -> None:
         c = cfg
         keys = [c.points_key, c.mask_key, c.age_key]
-        super().__init__(keys, keys, enabled=c.enabled, in_eval=True, generator=generator)
+        super().__init__([*keys, c.time_key, c.sensor_pose_key], keys, enabled=c.enabled, in_eval=True,
+                         generator=generator)
         self.cfg = cfg
         for name in ("failing", "steps", "r_err", "t_err", "frozen_points", "frozen_mask", "frozen_age",
                      "frozen_time"):
@@ -82,11 +83,11 @@ class ExteroFailure(ObsTransform):
         idx = rows.nonzero().squeeze(-1)
         if idx.numel():
             c = self.cfg
-            self.frozen_points = self.frozen_points.index_copy(0, idx, td.get(c.points_key)[idx])
-            self.frozen_mask = self.frozen_mask.index_copy(0, idx, td.get(c.mask_key)[idx])
-            self.frozen_age = self.frozen_age.index_copy(0, idx, td.get(c.age_key)[idx])
+            self.frozen_points = self.frozen_points.index_copy(0, idx, self.need(td, c.points_key)[idx])
+            self.frozen_mask = self.frozen_mask.index_copy(0, idx, self.need(td, c.mask_key)[idx])
+            self.frozen_age = self.frozen_age.index_copy(0, idx, self.need(td, c.age_key)[idx])
             if c.time_key in td.keys():
-                self.frozen_time = self.frozen_time.index_copy(0, idx, td.get(c.time_key)[idx])
+                self.frozen_time = self.frozen_time.index_copy(0, idx, self.need(td, c.time_key)[idx])
 
     def _process(self, td: TensorDictBase, rows: Tensor) -> TensorDictBase:
         """Apply the failure; the frozen scan is captured only in ``rows`` [N] bool (the rows stepped or reset)."""
@@ -96,7 +97,7 @@ class ExteroFailure(ObsTransform):
         on = self.failing & (self.steps >= c.onset)                         # [N]
         if c.mode == "frozen":
             self._freeze(td, rows & self.failing & (self.steps == c.onset))
-        pts, mask = td.get(c.points_key), td.get(c.mask_key)               # [N, P, 3], [N, P]
+        pts, mask = self.need(td, c.points_key), self.need(td, c.mask_key)               # [N, P, 3], [N, P]
         n, p = mask.shape
         if c.mode == "white_noise":
             low, high = pts.new_tensor(c.box_low), pts.new_tensor(c.box_high)
@@ -104,28 +105,29 @@ class ExteroFailure(ObsTransform):
         elif c.mode == "missing":
             new_pts, new_mask = torch.zeros_like(pts), torch.zeros_like(mask)
         elif c.mode == "calibration":
-            new_pts = apply_extrinsic_error(pts, mask, td.get(c.sensor_pose_key), self.r_err, self.t_err)
+            new_pts = apply_extrinsic_error(pts, mask, self.need(td, c.sensor_pose_key), self.r_err, self.t_err)
             new_mask = mask
         else:
             new_pts, new_mask = self.frozen_points, self.frozen_mask
             age = self.frozen_age + (self.steps - c.onset).clamp_min(0)
-            td.set(c.age_key, torch.where(on, age, td.get(c.age_key)))
+            td.set(c.age_key, torch.where(on, age, self.need(td, c.age_key)))
             if c.time_key in td.keys():
-                td.set(c.time_key, torch.where(on, self.frozen_time, td.get(c.time_key)))
+                td.set(c.time_key, torch.where(on, self.frozen_time, self.need(td, c.time_key)))
         td.set(c.points_key, torch.where(on[:, None, None], new_pts, pts))
         return td.set(c.mask_key, torch.where(on[:, None], new_mask, mask))
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         c = self.cfg
-        pts = tensordict_reset.get(c.points_key)                            # [N, P, 3]
+        pts = self.need(tensordict_reset, c.points_key)                            # [N, P, 3]
         n = pts.shape[0]
         rows = reset_rows(tensordict, n, pts.device)
         if not self._state_ready(self.failing, n, rows):
             self.failing = torch.zeros(n, dtype=torch.bool, device=pts.device)
             self.steps = torch.zeros(n, dtype=torch.long, device=pts.device)
             self.r_err, self.t_err = pts.new_zeros(n, 3, 3), pts.new_zeros(n, 3)
-            self.frozen_points, self.frozen_mask = torch.zeros_like(pts), tensordict_reset.get(c.mask_key).clone()
-            self.frozen_age = tensordict_reset.get(c.age_key).clone()
+            self.frozen_points = torch.zeros_like(pts)
+            self.frozen_mask = self.need(tensordict_reset, c.mask_key).clone()
+            self.frozen_age = self.need(tensordict_reset, c.age_key).clone()
             self.frozen_time = pts.new_zeros(n)
         idx = rows.nonzero().squeeze(-1)
         self.failing = self.failing.index_copy(0, idx, rand((idx.numel(),), generator=self.generator, like=pts)

@@ -45,7 +45,7 @@ class ProprioHistory(ObsTransform):
         self.register_buffer("hist", torch.zeros(0))
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        o_t = tensordict_reset.get(self.cfg.proprio_key)                   # [N, D]
+        o_t = self.need(tensordict_reset, self.cfg.proprio_key)                   # [N, D]
         n = o_t.shape[0]
         rows = reset_rows(tensordict, n, o_t.device)
         if not self._state_ready(self.hist, n, rows):
@@ -54,7 +54,7 @@ class ProprioHistory(ObsTransform):
         return tensordict_reset.set(self.cfg.out_key, self.hist.clone())
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
-        self.hist = push_history(self.hist, next_tensordict.get(self.cfg.proprio_key))
+        self.hist = push_history(self.hist, self.need(next_tensordict, self.cfg.proprio_key))
         return next_tensordict.set(self.cfg.out_key, self.hist.clone())
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:

@@ -164,7 +164,8 @@ class ExteroceptiveMemory(ObsTransform):
 
     def __init__(self, cfg: MemoryCfg = MemoryCfg()) -> None:
         super().__init__(
-            in_keys=[cfg.points_key, cfg.mask_key, cfg.age_key, cfg.quat_key],
+            in_keys=[cfg.points_key, cfg.mask_key, cfg.age_key, cfg.quat_key, cfg.velocity_key,
+                     *([cfg.fallback_velocity_key] if cfg.fallback_velocity_key else [])],
             out_keys=[cfg.out_points_key, cfg.out_mask_key, cfg.out_age_key],
         )
         self.cfg = cfg
@@ -188,14 +189,26 @@ class ExteroceptiveMemory(ObsTransform):
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         c = self.cfg
-        points = tensordict_reset.get(c.points_key)                        # [N, P, 3]
+        points = self.need(tensordict_reset, c.points_key)                        # [N, P, 3]
         n, P = points.shape[:2]
         rows = reset_rows(tensordict, n, points.device)
-        if not self._state_ready(self.scans, n, rows):
+        if not self._state_ready(self.scans, n, rows):                     # the first reset: check the env
+            self._check_env(points, self.need(tensordict_reset, c.quat_key))
             self._store(memory_init(n, c.num_scans, P, like=points))
-        self._store(memory_reset(self.state, rows, points, tensordict_reset.get(c.mask_key),
-                                 tensordict_reset.get(c.age_key), tensordict_reset.get(c.quat_key)))
+        self._store(memory_reset(self.state, rows, points, self.need(tensordict_reset, c.mask_key),
+                                 self.need(tensordict_reset, c.age_key), self.need(tensordict_reset, c.quat_key)))
         return self._write(tensordict_reset)
+
+    def _check_env(self, points: Tensor, quat: Tensor) -> None:
+        c, name = self.cfg, type(self).__name__
+        if points.dim() != 3 or points.shape[-1] != 3:
+            raise ValueError(f"{name}: {c.points_key!r} must be [N, P, 3] points, got {tuple(points.shape)}")
+        if tuple(quat.shape) != (points.shape[0], 4):
+            raise ValueError(f"{name}: {c.quat_key!r} must be [N, 4] (w, x, y, z) quaternions, got {tuple(quat.shape)}")
+        dt = self.env_dt()
+        if dt is not None and abs(dt - c.dt) > 1e-9:
+            raise ValueError(f"{name}: MemoryCfg.dt is {c.dt} s but the env's control period is {dt} s; set "
+                             f"MemoryCfg(dt={dt})")
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         c = self.cfg
@@ -207,8 +220,9 @@ class ExteroceptiveMemory(ObsTransform):
         if v is None:
             raise KeyError(f"ExteroceptiveMemory: velocity_key {c.velocity_key!r} is neither in the step output "
                            "nor in the input tensordict (set fallback_velocity_key to run without a policy)")
-        self._store(memory_step(self.state, next_tensordict.get(c.points_key), next_tensordict.get(c.mask_key),
-                                next_tensordict.get(c.age_key) == 0, next_tensordict.get(c.quat_key), v, c.dt))
+        nxt = next_tensordict
+        self._store(memory_step(self.state, self.need(nxt, c.points_key), self.need(nxt, c.mask_key),
+                                self.need(nxt, c.age_key) == 0, self.need(nxt, c.quat_key), v, c.dt))
         return self._write(next_tensordict)
 
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:

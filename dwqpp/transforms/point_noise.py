@@ -66,8 +66,8 @@ class PointNoise(ObsTransform):
     """TorchRL wrapper: ``points`` += eps * mask; level, amplitude [N] and eps [N, P, 3] in buffers."""
 
     def __init__(self, cfg: PointNoiseCfg = PointNoiseCfg(), *, generator: torch.Generator) -> None:
-        super().__init__([cfg.points_key], [cfg.points_key], enabled=cfg.enabled, in_eval=cfg.in_eval,
-                         generator=generator)
+        super().__init__([cfg.points_key, cfg.mask_key, cfg.age_key], [cfg.points_key], enabled=cfg.enabled,
+                         in_eval=cfg.in_eval, generator=generator)
         self.cfg = cfg
         self.register_buffer("level", torch.zeros(0, dtype=torch.long))
         self.register_buffer("amplitude", torch.zeros(0))
@@ -82,12 +82,12 @@ class PointNoise(ObsTransform):
     def _process(self, td: TensorDictBase) -> TensorDictBase:
         if self.active:
             c = self.cfg
-            td.set(c.points_key, (td.get(c.points_key) + self.eps) * td.get(c.mask_key)[..., None])
+            td.set(c.points_key, (self.need(td, c.points_key) + self.eps) * self.need(td, c.mask_key)[..., None])
         return td
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         c = self.cfg
-        points = tensordict_reset.get(c.points_key)                        # [N, P, 3]
+        points = self.need(tensordict_reset, c.points_key)                        # [N, P, 3]
         n = points.shape[0]
         rows = reset_rows(tensordict, n, points.device)
         if not self._state_ready(self.eps, n, rows):
@@ -104,7 +104,7 @@ class PointNoise(ObsTransform):
 
     def _step(self, tensordict: TensorDictBase, next_tensordict: TensorDictBase) -> TensorDictBase:
         if self.active:
-            age = next_tensordict.get(self.cfg.age_key)                    # [N]
+            age = self.need(next_tensordict, self.cfg.age_key)                    # [N]
             self._redraw(age == 0 if self.cfg.hold_between_scans else torch.ones_like(age, dtype=torch.bool))
         return self._process(next_tensordict)
 

@@ -70,7 +70,7 @@ class ProprioNoise(ObsTransform):
 
     def _process(self, td: TensorDictBase) -> TensorDictBase:
         if self.active:
-            o = td.get(self.cfg.proprio_key)                               # [N, D]
+            o = self.need(td, self.cfg.proprio_key)                               # [N, D]
             td.set(self.cfg.proprio_key, add_uniform_noise(o, self.amplitude.to(o.dtype), generator=self.generator))
         return td
 

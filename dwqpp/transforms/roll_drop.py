@@ -51,7 +51,8 @@ class RollDrop(ObsTransform):
     def _process(self, td: TensorDictBase) -> TensorDictBase:
         if self.active and self.cfg.rate > 0.0:
             for key in self.cfg.keys:
-                td.set(key, roll_drop(td.get(key), self.cfg.rate, rescale=self.cfg.rescale, generator=self.generator))
+                td.set(key, roll_drop(self.need(td, key), self.cfg.rate, rescale=self.cfg.rescale,
+                                      generator=self.generator))
         return td
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:

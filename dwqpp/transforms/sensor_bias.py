@@ -69,8 +69,8 @@ class SensorBias(ObsTransform):
     """TorchRL wrapper of :func:`apply_extrinsic_error`; E resampled per robot at reset, kept in buffers."""
 
     def __init__(self, cfg: SensorBiasCfg = SensorBiasCfg(), *, generator: torch.Generator) -> None:
-        super().__init__([cfg.points_key], [cfg.points_key], enabled=cfg.enabled, in_eval=cfg.in_eval,
-                         generator=generator)
+        super().__init__([cfg.points_key, cfg.mask_key, cfg.sensor_pose_key], [cfg.points_key], enabled=cfg.enabled,
+                         in_eval=cfg.in_eval, generator=generator)
         self.cfg = cfg
         self.register_buffer("r_err", torch.zeros(0))
         self.register_buffer("t_err", torch.zeros(0))
@@ -78,12 +78,12 @@ class SensorBias(ObsTransform):
     def _process(self, td: TensorDictBase) -> TensorDictBase:
         if self.active:
             c = self.cfg
-            td.set(c.points_key, apply_extrinsic_error(td.get(c.points_key), td.get(c.mask_key),
-                                                       td.get(c.sensor_pose_key), self.r_err, self.t_err))
+            td.set(c.points_key, apply_extrinsic_error(self.need(td, c.points_key), self.need(td, c.mask_key),
+                                                       self.need(td, c.sensor_pose_key), self.r_err, self.t_err))
         return td
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
-        points = tensordict_reset.get(self.cfg.points_key)                 # [N, P, 3]
+        points = self.need(tensordict_reset, self.cfg.points_key)                 # [N, P, 3]
         n = points.shape[0]
         rows = reset_rows(tensordict, n, points.device)
         if not self._state_ready(self.r_err, n, rows):
