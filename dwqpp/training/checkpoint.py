@@ -10,13 +10,14 @@ from typing import TYPE_CHECKING
 
 import torch
 
-from dwqpp.envs.box_slots import BoxSlotCfg
+from dwqpp.training.config_io import config_from_dict, config_to_dict
 
 if TYPE_CHECKING:
     from dwqpp.training.config import TrainCfg
     from dwqpp.training.trainer import Trainer
 
-FORMAT_VERSION = 1
+# 2: the config as plain data (config_io), loadable with weights_only=True; 1: the config pickled (convert.py)
+FORMAT_VERSION = 2
 
 
 class CheckpointError(ValueError):
@@ -38,12 +39,15 @@ def resolve_checkpoint(path: str | Path) -> Path:
 def read_state(path: Path) -> dict:
     """The dict a checkpoint file holds; :class:`CheckpointError` (one line, naming the file) when it is unusable."""
     try:
-        state = torch.load(path, map_location="cpu", weights_only=False)
-    except Exception as e:                    # truncated (a killed write), empty, or not a torch file at all
+        state = torch.load(path, map_location="cpu", weights_only=True)       # data only: no code is unpickled
+    except Exception as e:                    # truncated (a killed write), empty, not a torch file, or format 1
+        if "dwqpp" in str(e):                 # format 1 pickled the config dataclasses, which weights_only refuses
+            raise CheckpointError(f"{path} is a checkpoint of format 1 (a pickled config); convert it once with "
+                                  f"python -m dwqpp.training.convert {path}") from None
         reason = str(e).strip().splitlines()[0][:120] if str(e).strip() else "no detail"
         raise CheckpointError(f"{path} is not a readable checkpoint ({type(e).__name__}: {reason}); a run keeps the "
                               f"one before as {previous_checkpoint(path).name}") from None
-    if not isinstance(state, dict) or "model" not in state or "config_obj" not in state:
+    if not isinstance(state, dict) or "model" not in state or "config" not in state:
         raise CheckpointError(f"{path} is a torch file but not a dwqpp checkpoint (no model and config entries)")
     if state.get("format") != FORMAT_VERSION:
         raise CheckpointError(f"{path}: checkpoint format {state.get('format')} is not {FORMAT_VERSION}, the format "
@@ -141,8 +145,7 @@ def save_checkpoint(path: Path, trainer: Trainer) -> None:
         "reward_curriculum": trainer.curriculum.state_dict(),
         "terrain_levels": trainer.base_env.levels.clone(),
         "generators": {k: g.get_state() for k, g in _generators(trainer).items()},
-        "config": dataclasses.asdict(trainer.cfg),     # readable copy
-        "config_obj": trainer.cfg,                       # the frozen dataclass itself (pickled)
+        "config": config_to_dict(trainer.cfg),           # plain data, rebuilt and validated by config_from_dict
     }
     save_state(state, path, keep_previous=True)
 
@@ -256,27 +259,10 @@ def read_policy(path: str | Path, weights: str = "auto") -> tuple[dict, TrainCfg
     state = read_state(path)
     if weights == "ema" and "model_ema" not in state:
         raise ValueError(f"{path} holds no weight average (trained with ppo.ema_decay = 0); use weights 'raw'")
+    try:
+        cfg = config_from_dict(state["config"])
+    except ValueError as e:
+        raise CheckpointError(f"{path}: {e}") from None
     if weights != "raw" and "model_ema" in state:
-        return state["model_ema"], _upgrade_config(state["config_obj"]), f"ema (decay {state['ema_decay']})"
-    return state["model"], _upgrade_config(state["config_obj"]), "raw"
-
-
-OLD_BOX_WINDOW = (1.5, 0.75)   # BoxSlotCfg (window, refresh) default before the window was narrowed
-
-
-def _upgrade_config(cfg: TrainCfg) -> TrainCfg:
-    """Fields added after a checkpoint was written take the value that reproduces that checkpoint's networks.
-
-    A pickled frozen dataclass without a later field would silently read the class default instead.
-    """
-    if "velocity_input" not in vars(cfg.context):    # written before velocity_input: the head read the sampled z^p
-        object.__setattr__(cfg.context, "velocity_input", "z")
-    if "action_clip" not in vars(cfg.env):           # written before actions were clamped
-        object.__setattr__(cfg.env, "action_clip", 0.0)
-    slots = cfg.env.box_slots
-    if slots is not None and (slots.window, slots.refresh) == OLD_BOX_WINDOW:
-        # the simulator's box selection, not the policy: the old default window overflowed the slots on stairs
-        # (box_slots.py), so evaluating or playing such a checkpoint uses the corrected default
-        object.__setattr__(cfg.env, "box_slots", dataclasses.replace(slots, window=BoxSlotCfg().window,
-                                                                     refresh=BoxSlotCfg().refresh))
-    return cfg
+        return state["model_ema"], cfg, f"ema (decay {state['ema_decay']})"
+    return state["model"], cfg, "raw"

@@ -1,9 +1,10 @@
-"""Checkpoint loading: configs pickled before a field existed keep the behaviour they were trained with."""
+"""Checkpoints: format-1 configs (pickled before a field existed) convert to the behaviour they were trained with;
+resumes restore the run and keep the command line's configuration."""
 
 from __future__ import annotations
 
-from dwqpp.training.checkpoint import _upgrade_config
 from dwqpp.training.config import TrainCfg
+from dwqpp.training.convert import upgrade_format1_config as _upgrade_config
 
 
 def test_old_config_keeps_the_sampled_velocity_input() -> None:
