@@ -9,7 +9,10 @@ Sets: ``locomotion`` (flat, rough: falls and tracking), ``stair_sweep`` (success
 10 cm flight alone, for many checkpoints), ``estimation``
 (stairs with rises in [0.1, 0.3] m at 0.5 m/s for 5 s), ``failures`` (white noise, missing, frozen, calibration
 error on 10 cm stairs), ``sensor_swap`` (spinning and non-repetitive LiDAR patterns, zero-shot). Deterministic for a
-seed. The paper uses 1,000 robots; the default (64) finishes in minutes on 2 cores. ``--latent`` adds the latent
+seed. The paper uses 1,000 robots; the default (64) finishes in minutes on 2 cores. ``--physics`` (default: both):
+``randomized`` keeps the training's physics randomization (payload, gains, motor strength, CoM, friction 0.2-1.25;
+no pushes), ``nominal`` the model's own values; with both, each goes to its own subfolder (``nominal/``,
+``randomized/``) and the top-level ``report.md`` holds the two, labelled. ``--latent`` adds the latent
 analysis: PaCMAP embeddings of z^p, z^e, z^pe per terrain, z^p-z^e correlation heatmaps, latent modulation.
 """
 
@@ -26,7 +29,7 @@ from tqdm import tqdm
 from dwqpp.evaluation import scenarios as S
 from dwqpp.evaluation.latent_report import analyze_latents
 from dwqpp.evaluation.report import markdown, plot_success_vs_rise, write_json
-from dwqpp.evaluation.runner import checkpoint_policy, run_scenario
+from dwqpp.evaluation.runner import PHYSICS, checkpoint_policy, run_scenario
 from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, read_policy
 
 SETS = {
@@ -52,6 +55,8 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--torch-threads", type=int, default=1)
     p.add_argument("--out-dir", type=Path, default=Path("eval"))
+    p.add_argument("--physics", choices=[*PHYSICS, "both"], default="both",
+                   help="randomized: the training's physics ranges (no pushes); nominal: the model's values")
     p.add_argument("--latent", action="store_true", help="also the latent analysis (PaCMAP, correlation, modulation)")
     p.add_argument("--weights", nargs="+", choices=WEIGHTS, default=["auto"],
                    help=WEIGHTS_HELP + "; one value for every checkpoint, or one per checkpoint (so one call compares "
@@ -78,35 +83,52 @@ def main() -> None:
         raise SystemExit(str(e)) from None
     torch.set_num_threads(a.torch_threads)
     a.out_dir.mkdir(parents=True, exist_ok=True)
+    command = "python recipes/evaluate.py " + " ".join(sys.argv[1:])
+    physics = list(PHYSICS) if a.physics == "both" else [a.physics]
+    reports, by_physics = [], {}
+    for ph in physics:
+        out = a.out_dir / ph if len(physics) > 1 else a.out_dir
+        out.mkdir(parents=True, exist_ok=True)
+        results = by_physics[ph] = evaluate(loaded, a, ph, out)
+        write_json(results, out / "results.json")
+        reports.append(markdown(results, command))
+        (out / "report.md").write_text(reports[-1])
+        if "stair_sweep" in a.sets:
+            plot_success_vs_rise(results, "stair_sweep", out / "stair_success.png")
+    if len(physics) > 1:                          # one report and one file with both, each labelled by its physics
+        (a.out_dir / "report.md").write_text("\n\n".join(reports))
+        write_json({"robots": a.robots, "seed": a.seed, "physics": by_physics}, a.out_dir / "results.json")
+    print(f"wrote {a.out_dir / 'results.json'} and {a.out_dir / 'report.md'}"
+          + (f" (both physics; each alone in {', '.join(str(a.out_dir / p) for p in physics)})"
+             if len(physics) > 1 else ""))
+
+
+def evaluate(loaded: dict, a: argparse.Namespace, physics: str, out: Path) -> dict:
+    """Every scenario of ``a.sets`` for every checkpoint under ``physics``: the results dict of results.json."""
     sets = {s: SETS[s]() for s in a.sets}
-    results = {"robots": a.robots, "seed": a.seed, "checkpoints": {},
+    results = {"robots": a.robots, "seed": a.seed, "physics": physics, "checkpoints": {},
                "weights": {n: label for n, (_, _, label) in loaded.items()},
                "sets": {k: [sc.name for sc in v] for k, v in sets.items()}}
     scenarios: dict[str, S.Scenario] = {}      # sets share scenarios (failures and stairs_10_15: the 10 cm flight);
     for v in sets.values():                     # results are keyed by scenario name, so each one runs once
         for sc in v:
             scenarios.setdefault(sc.name, sc)
-    jobs = [(n, sc) for n in names for sc in scenarios.values()]
+    jobs = [(n, sc) for n in loaded for sc in scenarios.values()]
     cache: dict[str, tuple] = {}
-    for name, sc in tqdm(jobs, desc="evaluate"):
+    for name, sc in tqdm(jobs, desc=f"evaluate ({physics} physics)"):
         if name not in cache:
             state, cfg, _ = loaded[name]
             cache[name] = (cfg, checkpoint_policy(cfg, state))
         cfg, policy = cache[name]
-        res = run_scenario(cfg, policy, sc, num_robots=a.robots, seed=a.seed)
+        res = run_scenario(cfg, policy, sc, num_robots=a.robots, seed=a.seed, physics=physics)
         results["checkpoints"].setdefault(name, {})[sc.name] = res["summary"]
     if a.latent:
         for name, (state, cfg, _) in loaded.items():
-            sub = a.out_dir / f"latent_{name}"
+            sub = out / f"latent_{name}"
             sub.mkdir(exist_ok=True)
             results.setdefault("latent", {})[name] = analyze_latents(cfg, state, robots=min(a.robots, 64),
                                                                      seed=a.seed, out_dir=sub)
-    write_json(results, a.out_dir / "results.json")
-    command = "python recipes/evaluate.py " + " ".join(sys.argv[1:])
-    (a.out_dir / "report.md").write_text(markdown(results, command))
-    if "stair_sweep" in sets:
-        plot_success_vs_rise(results, "stair_sweep", a.out_dir / "stair_success.png")
-    print(f"wrote {a.out_dir / 'results.json'} and {a.out_dir / 'report.md'}")
+    return results
 
 
 if __name__ == "__main__":

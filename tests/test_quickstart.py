@@ -40,10 +40,14 @@ def test_readme_quickstart_commands_run_and_write_their_outputs() -> None:
         done = subprocess.run([sys.executable, *cmd[1:]], cwd=ROOT, capture_output=True, text=True, timeout=600)
         assert done.returncode == 0, f"{shlex.join(cmd)} failed:\n{done.stdout[-2000:]}\n{done.stderr[-4000:]}"
         outs.append(ROOT / cmd[cmd.index("--out-dir" if "--out-dir" in cmd else "--out") + 1])
-    results = json.loads((outs[0] / "results.json").read_text())
-    assert set(results["checkpoints"]) == {"dreamwaqpp", "blind"}
-    for scores in results["checkpoints"].values():
-        assert {"stairs_rise0.10_run0.3", "stairs_rise0.15_run0.3"} <= set(scores)
+    both = json.loads((outs[0] / "results.json").read_text())["physics"]
+    assert set(both) == {"nominal", "randomized"}                          # every scenario under both, labelled
+    for physics, results in both.items():
+        assert results["physics"] == physics and set(results["checkpoints"]) == {"dreamwaqpp", "blind"}
+        for scores in results["checkpoints"].values():
+            assert {"stairs_rise0.10_run0.3", "stairs_rise0.15_run0.3"} <= set(scores)
+    report = (outs[0] / "report.md").read_text()
+    assert "nominal physics" in report and "randomized physics" in report
     assert outs[1].stat().st_size > 0                                             # the rerun recording
     assert {"policy.pt", "policy.onnx", "contract.json"} <= {p.name for p in outs[2].iterdir()}
 

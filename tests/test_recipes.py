@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import os
 import signal
 import subprocess
@@ -155,18 +156,20 @@ def test_play_writes_a_rerun_recording(tiny_checkpoint: Path, tmp_path: Path) ->
 
 def test_evaluate_writes_report(tiny_checkpoint: Path, tmp_path: Path) -> None:
     res = run("evaluate.py", str(tiny_checkpoint), str(tiny_checkpoint), "--names", "a", "b", "--sets", "locomotion",
-              "--robots", "2", "--weights", "raw", "auto", "--out-dir", str(tmp_path))   # weights per checkpoint
+              "--robots", "2", "--weights", "raw", "auto", "--physics", "nominal",            # weights per checkpoint
+              "--out-dir", str(tmp_path))
     assert res.returncode == 0, res.stderr[-3000:]
     report = (tmp_path / "report.md").read_text()
     assert "| a |" in report and "| b |" in report and (tmp_path / "results.json").exists()
     assert "Weights: a: raw; b: raw." in report                       # the tiny run kept no moving average
+    assert "nominal physics" in report and json.loads((tmp_path / "results.json").read_text())["physics"] == "nominal"
     res = run("evaluate.py", str(tiny_checkpoint), "--weights", "ema", "--out-dir", str(tmp_path / "no"))
     assert res.returncode != 0 and "holds no weight average" in res.stderr and not (tmp_path / "no").exists()
 
 
 def test_evaluate_runs_a_scenario_shared_by_two_sets_once(tiny_checkpoint: Path, tmp_path: Path) -> None:
     res = run("evaluate.py", str(tiny_checkpoint), "--sets", "stairs_10", "stairs_10_15", "--robots", "2",
-              "--out-dir", str(tmp_path))
+              "--physics", "randomized", "--out-dir", str(tmp_path))
     assert res.returncode == 0, res.stderr[-3000:]
     assert "2/2" in res.stderr and "3/3" not in res.stderr          # the 10 cm flight is in both sets
     report = (tmp_path / "report.md").read_text()

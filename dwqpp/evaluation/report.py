@@ -21,7 +21,8 @@ def _fmt(ms: list[float] | tuple[float, float]) -> str:
 
 def markdown(results: dict, command: str) -> str:
     """Tables per checkpoint and scenario set; the best value of each column is in bold."""
-    lines = ["# dwqpp evaluation report", "", f"Command: `{command}`", "",
+    title = "# dwqpp evaluation report" + (f": {results['physics']} physics" if "physics" in results else "")
+    lines = [title, "", f"Command: `{command}`", "",
              f"{results['robots']} robots per scenario, seed {results['seed']}. Success: the base crossed the goal "
              "line (stairs: on the last stair) within the goal time before any fall; scenarios without a goal line "
              "(flat, rough, discrete): no fall. Falls: trunk or head touched the terrain, or the body tilted past "
@@ -29,6 +30,11 @@ def markdown(results: dict, command: str) -> str:
              "the 4 calves. Tracking error: mean ||v_cmd - v||_xy while alive. Goal time: median over all robots "
              "of the seconds to the goal line (inf when fewer than half reach it). Stalled: the share of the steps "
              "on the course (first riser to goal line) spent below 0.1 m/s forward. Bold: best per column.", ""]
+    if "physics" in results:
+        lines += [f"Physics: **{results['physics']}**" + (
+            " (the training's randomization ranges, drawn per robot: payload, PD gains, motor strength, CoM shift, "
+            "friction 0.2-1.25; no pushes)." if results["physics"] == "randomized" else
+            " (the model's own values: no payload, nominal gains and motor strength, no CoM shift, friction 1)."), ""]
     if "weights" in results:
         lines += ["Weights: " + "; ".join(f"{n}: {w}" for n, w in results["weights"].items()) + ".", ""]
     names = list(results["checkpoints"])

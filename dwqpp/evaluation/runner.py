@@ -24,6 +24,11 @@ from dwqpp.transforms.failures import ExteroFailure, FailureCfg
 
 Policy = Callable[[TensorDictBase], TensorDictBase]
 
+# The physics a scenario runs under. "randomized": the training ranges of env.randomization (payload, PD gains, motor
+# strength, CoM, friction 0.2-1.25), drawn per robot at reset, without the random pushes; "nominal": the model's own
+# values (no payload, nominal gains, no CoM shift, friction 1).
+PHYSICS = ("randomized", "nominal")
+
 
 def checkpoint_policy(cfg: TrainCfg, model_state: dict) -> Policy:
     """The deterministic policy of a checkpoint (latent means, v = v_hat, action = mean), writing its latents."""
@@ -41,15 +46,19 @@ def checkpoint_policy(cfg: TrainCfg, model_state: dict) -> Policy:
     return act
 
 
-def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int):
-    """The training env rebuilt on the scenario's tile, in evaluation mode, commands fixed to (vx, 0, 0)."""
+def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int, physics: str = "randomized"):
+    """The training env rebuilt on the scenario's tile, in evaluation mode, commands fixed to (vx, 0, 0), under
+    ``physics`` (:data:`PHYSICS`)."""
+    if physics not in PHYSICS:
+        raise ValueError(f"physics must be one of {PHYSICS}, got {physics!r}")
     cmd = CommandCfg(lin_vel_x=(sc.vx, sc.vx), lin_vel_y=(0.0, 0.0), yaw_rate=(0.0, 0.0), min_norm=0.0,
                      resample_s=1e6)
     sensor = cfg.env.sensor if sc.sensor == cfg.env.sensor.kind else _swap_sensor(cfg.env.sensor, sc.sensor)
     env_cfg = dataclasses.replace(cfg.env, num_envs=num_robots, commands=cmd, curriculum=False, max_init_level=0,
                                   episode_length_s=sc.seconds + 5.0, spawn_xy=0.0, spawn_yaw=0.0, sensor=sensor,
                                   spawn_line=0.4 * sc.tile_size / 2,
-                                  randomization=dataclasses.replace(cfg.env.randomization, push_vel=0.0))
+                                  randomization=dataclasses.replace(cfg.env.randomization, push_vel=0.0,
+                                                                    enabled=physics == "randomized"))
     cfg = dataclasses.replace(cfg, env=env_cfg)
     terrain = single_tile_terrain(sc.tile, cfg=TerrainCfg(num_levels=1, num_cols=1, tile_size=sc.tile_size),
                                   rng=np.random.default_rng(seed))
@@ -70,13 +79,13 @@ def _swap_sensor(s: SensorCfg, kind: str) -> SensorCfg:
 
 @torch.no_grad()
 def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int, seed: int = 0,
-                 env=None, keep_records: bool = False) -> dict:
+                 env=None, keep_records: bool = False, physics: str = "randomized") -> dict:
     """Simulate ``sc`` for N robots; returns per-robot metric tensors and their summary.
 
     With ``keep_records`` the raw [T, N, ...] records are returned too, with the latents (``z_p``, ``z_e``,
     ``z_pe`` when the policy writes them) and the feet (height above the terrain, contact) for gait analysis.
     """
-    env = env if env is not None else scenario_env(cfg, sc, num_robots, seed)
+    env = env if env is not None else scenario_env(cfg, sc, num_robots, seed, physics)
     base = env.base_env
     td = env.reset()                                     # robots on a line across the tile (spawn_line), facing +x
     if sc.vx_max is not None:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
+import pytest
 import torch
 from tensordict import TensorDictBase
 
@@ -106,3 +107,21 @@ def test_summary_has_every_figure() -> None:
     s = summarize(S.flat(), rec, 0.02)["summary"]
     assert s["success_rate"] == 1.0 and s["est_err_xyz"] == [1.0, 1.0, 1.0] and abs(s["recon_err_mean"] - 0.5) < 1e-6
     assert abs(s["box_overflow_rate"] - 1 / 3) < 1e-6
+
+
+def test_scenarios_run_under_nominal_or_randomized_physics_as_asked() -> None:
+    from dwqpp.envs.randomization import nominal_physics
+
+    sc = S.flat()
+    nominal = scenario_env(CFG, sc, num_robots=4, seed=0, physics="nominal").base_env
+    nominal.reset()
+    assert not nominal.cfg.randomization.enabled
+    assert torch.equal(nominal.physics_params.cpu(), nominal_physics(4))
+    randomized = scenario_env(CFG, sc, num_robots=4, seed=0, physics="randomized").base_env
+    randomized.reset()
+    assert randomized.cfg.randomization.enabled and randomized.cfg.randomization.push_vel == 0.0    # no pushes
+    assert not torch.equal(randomized.physics_params.cpu(), nominal_physics(4))
+    lo, hi = CFG.env.randomization.friction
+    assert ((lo <= randomized.physics_params[:, -1]) & (randomized.physics_params[:, -1] <= hi)).all()
+    with pytest.raises(ValueError, match="physics must be one of"):
+        scenario_env(CFG, sc, num_robots=4, seed=0, physics="ideal")
