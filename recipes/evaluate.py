@@ -19,31 +19,15 @@ analysis: PaCMAP embeddings of z^p, z^e, z^pe per terrain, z^p-z^e correlation h
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import sys
 from pathlib import Path
 
 import torch
-from tqdm import tqdm
 
-from dwqpp.evaluation import scenarios as S
-from dwqpp.evaluation.latent_report import analyze_latents
+from dwqpp.evaluation.protocol import SETS, evaluate
 from dwqpp.evaluation.report import markdown, plot_success_vs_rise, write_json
-from dwqpp.evaluation.runner import PHYSICS, checkpoint_policy, run_scenario
+from dwqpp.evaluation.runner import PHYSICS
 from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, read_policy
-
-SETS = {
-    "locomotion": lambda: [S.flat(), S.rough()],
-    "stair_sweep": S.stair_sweep,
-    "ablation": S.ablation_table,
-    "stairs_10_15": lambda: [S.linear_stairs(0.10), S.linear_stairs(0.15)],
-    "stairs_10": lambda: [S.linear_stairs(0.10)],
-    "estimation": lambda: [dataclasses.replace(S.linear_stairs(r, vx=0.5, seconds=5.0), name=f"est_rise{r:.2f}")
-                           for r in (0.1, 0.2, 0.3)],
-    "failures": lambda: S.failure_set(S.linear_stairs(0.10)),
-    "sensor_swap": lambda: [dataclasses.replace(S.linear_stairs(0.10), name=f"stairs_0.10_{k}", sensor=k)
-                            for k in ("depth_camera", "spinning_lidar", "livox")],
-}
 
 
 def main() -> None:
@@ -89,7 +73,8 @@ def main() -> None:
     for ph in physics:
         out = a.out_dir / ph if len(physics) > 1 else a.out_dir
         out.mkdir(parents=True, exist_ok=True)
-        results = by_physics[ph] = evaluate(loaded, a, ph, out)
+        results = by_physics[ph] = evaluate(loaded, a.sets, robots=a.robots, seed=a.seed, physics=ph,
+                                            latent_dir=out if a.latent else None)
         write_json(results, out / "results.json")
         reports.append(markdown(results, command))
         (out / "report.md").write_text(reports[-1])
@@ -101,34 +86,6 @@ def main() -> None:
     print(f"wrote {a.out_dir / 'results.json'} and {a.out_dir / 'report.md'}"
           + (f" (both physics; each alone in {', '.join(str(a.out_dir / p) for p in physics)})"
              if len(physics) > 1 else ""))
-
-
-def evaluate(loaded: dict, a: argparse.Namespace, physics: str, out: Path) -> dict:
-    """Every scenario of ``a.sets`` for every checkpoint under ``physics``: the results dict of results.json."""
-    sets = {s: SETS[s]() for s in a.sets}
-    results = {"robots": a.robots, "seed": a.seed, "physics": physics, "checkpoints": {},
-               "weights": {n: label for n, (_, _, label) in loaded.items()},
-               "sets": {k: [sc.name for sc in v] for k, v in sets.items()}}
-    scenarios: dict[str, S.Scenario] = {}      # sets share scenarios (failures and stairs_10_15: the 10 cm flight);
-    for v in sets.values():                     # results are keyed by scenario name, so each one runs once
-        for sc in v:
-            scenarios.setdefault(sc.name, sc)
-    jobs = [(n, sc) for n in loaded for sc in scenarios.values()]
-    cache: dict[str, tuple] = {}
-    for name, sc in tqdm(jobs, desc=f"evaluate ({physics} physics)"):
-        if name not in cache:
-            state, cfg, _ = loaded[name]
-            cache[name] = (cfg, checkpoint_policy(cfg, state))
-        cfg, policy = cache[name]
-        res = run_scenario(cfg, policy, sc, num_robots=a.robots, seed=a.seed, physics=physics)
-        results["checkpoints"].setdefault(name, {})[sc.name] = res["summary"]
-    if a.latent:
-        for name, (state, cfg, _) in loaded.items():
-            sub = out / f"latent_{name}"
-            sub.mkdir(exist_ok=True)
-            results.setdefault("latent", {})[name] = analyze_latents(cfg, state, robots=min(a.robots, 64),
-                                                                     seed=a.seed, out_dir=sub)
-    return results
 
 
 if __name__ == "__main__":

@@ -1,0 +1,85 @@
+"""Several seeds of one config: the protocol's figures as mean, min and max over the seeds.
+
+A training change counts when it moves the mean beyond the seeds' spread (docs/experiments.md); this module reduces
+one ``results.json`` per seed (the format of :func:`dwqpp.evaluation.protocol.evaluate`) to that table, and writes
+it as markdown and as a plot. ``recipes/seeds.py`` trains and evaluates the seeds.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+
+# (results.json summary field, label, scale to the table's unit)
+METRICS = (("success_rate", "success [%]", 100.0), ("fall_rate", "falls [%]", 100.0),
+           ("track_err_mean", "tracking error [m/s]", 1.0))
+
+
+def seed_table(per_seed: dict[int, dict]) -> dict[str, dict[str, dict]]:
+    """scenario -> metric -> {"mean", "min", "max", "seeds"} over the seeds, in the table's units.
+
+    ``per_seed``: seed -> the results dict of one physics for that seed's checkpoint (its only checkpoint). A
+    scenario missing from some seed's results is reduced over the seeds that have it (``seeds`` says which).
+    """
+    table: dict[str, dict[str, dict]] = {}
+    for seed, results in sorted(per_seed.items()):
+        (scores,) = results["checkpoints"].values()
+        for scenario, summary in scores.items():
+            for key, _, scale in METRICS:
+                if key in summary:
+                    cell = table.setdefault(scenario, {}).setdefault(key, {"values": [], "seeds": []})
+                    cell["values"].append(scale * float(summary[key]))
+                    cell["seeds"].append(seed)
+    for metrics in table.values():
+        for cell in metrics.values():
+            v = cell.pop("values")
+            cell.update(mean=sum(v) / len(v), min=min(v), max=max(v))
+    return table
+
+
+def seeds_markdown(tables: dict[str, dict], title: str, command: str) -> str:
+    """One table per physics: a row per scenario, mean (min-max) over the seeds per metric."""
+    lines = [f"# {title}", "", f"Command: `{command}`", "",
+             "Mean (min-max) over the seeds of each scenario's figure; each seed's own report is in its run folder "
+             "(`seed*/eval/`).", ""]
+    for physics, table in tables.items():
+        seeds = sorted({s for m in table.values() for c in m.values() for s in c["seeds"]})
+        lines += [f"## {physics} physics (seeds {', '.join(map(str, seeds))})", "",
+                  "| scenario | " + " | ".join(label for _, label, _ in METRICS) + " |",
+                  "|---|" + "---|" * len(METRICS)]
+        for scenario, metrics in table.items():
+            cells = [f"{c['mean']:.1f} ({c['min']:.1f}-{c['max']:.1f})" if scale > 1 else
+                     f"{c['mean']:.3f} ({c['min']:.3f}-{c['max']:.3f})"
+                     for key, _, scale in METRICS if (c := metrics.get(key)) is not None]
+            lines.append(f"| {scenario} | " + " | ".join(cells) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def plot_seeds(tables: dict[str, dict], path: Path) -> None:
+    """Success per scenario: the mean over seeds as a bar, min to max as its error bar, one group per physics."""
+    scenarios = sorted({s for t in tables.values() for s in t})
+    fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * len(scenarios) + 2), 4))
+    width = 0.8 / max(len(tables), 1)
+    for i, (physics, table) in enumerate(tables.items()):
+        xs, means, lo, hi = [], [], [], []
+        for j, s in enumerate(scenarios):
+            c = table.get(s, {}).get("success_rate")
+            if c is not None:
+                xs.append(j + (i - (len(tables) - 1) / 2) * width)
+                means.append(c["mean"])
+                lo.append(c["mean"] - c["min"])
+                hi.append(c["max"] - c["mean"])
+        ax.bar(xs, means, width=width, yerr=[lo, hi], capsize=3, label=f"{physics} physics")
+    ax.set_xticks(range(len(scenarios)), scenarios, rotation=60, ha="right", fontsize=7)
+    ax.set_ylabel("success [%] (mean, min-max over seeds)")
+    ax.set_ylim(0, 105)
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

@@ -1,0 +1,116 @@
+"""Train S seeds of one config one after another, evaluate each with the protocol, and tabulate mean, min and max.
+
+    python recipes/seeds.py --seeds 0 1 2 --out-dir runs/seeds/dreamwaqpp
+    python recipes/seeds.py --recipe dreamwaq --seeds 0 1 2 --out-dir runs/seeds/blind
+    python recipes/seeds.py --seeds 0 1 2 --out-dir runs/seeds/lr3e-4 -- --ppo.lr 3e-4 --max-minutes 480
+
+Everything after ``--`` goes to the training recipe (``recipes/dreamwaqpp.py`` or ``recipes/dreamwaq.py``) for every
+seed; ``--seed`` and ``--out-dir`` are set per seed (``OUT_DIR/seedS``). The command is resumable: run it again and
+each seed continues where it stopped (a seed whose run reached its ``--iterations`` is not trained again; one that
+stopped at ``--max-minutes`` continues, and the later seeds wait for it), each finished seed is evaluated once
+(``seedS/eval/``, again when its checkpoint moved on), and ``OUT_DIR/seeds.md``, ``seeds.json`` and ``seeds.png``
+are rewritten from the seeds evaluated so far.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+from dwqpp.evaluation.protocol import SETS, evaluate
+from dwqpp.evaluation.report import markdown, write_json
+from dwqpp.evaluation.runner import PHYSICS
+from dwqpp.evaluation.seeds import plot_seeds, seed_table, seeds_markdown
+from dwqpp.training.checkpoint import CheckpointError, read_policy, read_state
+from dwqpp.training.trainer import Trainer, summary
+
+RECIPES = ("dreamwaqpp", "dreamwaq")
+
+
+def training_parser(recipe: str):
+    """The ``parse`` function of ``recipes/<recipe>.py`` (argv -> TrainCfg)."""
+    spec = importlib.util.spec_from_file_location(f"_{recipe}_recipe", Path(__file__).with_name(f"{recipe}.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.parse
+
+
+def main(argv: list[str] | None = None) -> None:
+    argv = sys.argv[1:] if argv is None else argv
+    ours, train_args = (argv[: argv.index("--")], argv[argv.index("--") + 1:]) if "--" in argv else (argv, [])
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--seeds", type=int, nargs="+", required=True)
+    p.add_argument("--out-dir", type=Path, required=True)
+    p.add_argument("--recipe", choices=RECIPES, default="dreamwaqpp")
+    p.add_argument("--sets", nargs="+", choices=sorted(SETS), default=["locomotion", "stair_sweep"])
+    p.add_argument("--robots", type=int, default=256, help="robots per scenario (the paper: 1,000)")
+    p.add_argument("--physics", choices=[*PHYSICS, "both"], default="both")
+    p.add_argument("--eval-seed", type=int, default=0, help="the evaluation's seed (the same for every run)")
+    a = p.parse_args(ours)
+    if len(set(a.seeds)) != len(a.seeds):
+        raise SystemExit(f"--seeds must be distinct, got {a.seeds}")
+    if not 1 <= a.robots <= 4096:
+        raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
+    for flag in ("--seed", "--out-dir", "--resume"):
+        if flag in train_args:
+            raise SystemExit(f"{flag} is set per seed by this recipe; leave it out of the training flags")
+    parse = training_parser(a.recipe)
+    cfgs = {s: parse([*train_args, "--seed", str(s), "--out-dir", str(a.out_dir / f"seed{s}"), "--resume",
+                      "--fresh-if-missing"]) for s in a.seeds}                     # every flag checked up front
+    physics = list(PHYSICS) if a.physics == "both" else [a.physics]
+    command = "python recipes/seeds.py " + " ".join(argv)
+    for s, cfg in cfgs.items():
+        try:
+            trainer = Trainer(cfg)
+        except CheckpointError as e:
+            raise SystemExit(str(e)) from None
+        print(f"seed {s}: " + summary(trainer, trainer.run()))
+        if trainer.iteration < cfg.iterations:                     # stopped by --max-minutes: continue next call
+            print(f"seed {s} stopped at iteration {trainer.iteration} of {cfg.iterations}; run the same command "
+                  "again to continue it (the later seeds wait)")
+            break
+        evaluate_seed(Path(cfg.out_dir), f"seed{s}", a, physics, command)
+    write_summary(a.out_dir, a.seeds, physics, command)
+
+
+def evaluate_seed(run: Path, name: str, a: argparse.Namespace, physics: list[str], command: str) -> None:
+    """The protocol for one seed's final checkpoint, into ``run/eval`` (skipped when done for this iteration)."""
+    iteration = int(read_state(run / "checkpoint.pt")["iteration"])
+    out = run / "eval"
+    done = out / "results.json"
+    if done.exists() and json.loads(done.read_text()).get("iteration") == iteration:
+        return
+    loaded = {name: read_policy(run)}
+    both = {}
+    for ph in physics:
+        results = evaluate(loaded, a.sets, robots=a.robots, seed=a.eval_seed, physics=ph)
+        results["iteration"] = iteration
+        both[ph] = results
+        (out / ph).mkdir(parents=True, exist_ok=True)
+        write_json(results, out / ph / "results.json")
+        (out / ph / "report.md").write_text(markdown(results, command))
+    write_json({"iteration": iteration, "physics": both}, done)
+
+
+def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: str) -> None:
+    """seeds.md, seeds.json and seeds.png from every seed evaluated so far."""
+    evaluated = {}
+    for s in seeds:
+        f = out_dir / f"seed{s}" / "eval" / "results.json"
+        if f.exists():
+            evaluated[s] = json.loads(f.read_text())["physics"]
+    if not evaluated:
+        print("no seed evaluated yet")
+        return
+    tables = {ph: seed_table({s: r[ph] for s, r in evaluated.items() if ph in r}) for ph in physics}
+    write_json({"seeds": sorted(evaluated), "tables": tables}, out_dir / "seeds.json")
+    (out_dir / "seeds.md").write_text(seeds_markdown(tables, f"{out_dir.name}: {len(evaluated)} seeds", command))
+    plot_seeds(tables, out_dir / "seeds.png")
+    print(f"wrote {out_dir / 'seeds.md'}, seeds.json and seeds.png ({len(evaluated)} of {len(seeds)} seeds)")
+
+
+if __name__ == "__main__":
+    main()
