@@ -19,7 +19,7 @@ import tyro
 
 from dwqpp.training.checkpoint import CheckpointError
 from dwqpp.training.config import PRESETS, TrainCfg
-from dwqpp.training.trainer import Trainer, summary
+from dwqpp.training.schedule import ScheduleError, train_command
 from dwqpp.training.variants import ABLATIONS, apply_ablation
 
 
@@ -38,8 +38,7 @@ def parse(argv: list[str]) -> TrainCfg:
 
 
 if __name__ == "__main__":
-    try:
-        trainer = Trainer(parse(sys.argv[1:]))   # a resume's checkpoint is read and checked here
-    except CheckpointError as e:
+    try:                                         # one run, or the phases of a preset's schedule (--preset lineage)
+        print("\n".join(train_command(parse, sys.argv[1:])))
+    except (CheckpointError, ScheduleError) as e:
         raise SystemExit(str(e)) from None
-    print(summary(trainer, trainer.run()))

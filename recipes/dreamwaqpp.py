@@ -4,6 +4,7 @@
     python recipes/dreamwaqpp.py --preset smoke       # about a minute
     python recipes/dreamwaqpp.py --preset large       # paper-sized
     python recipes/dreamwaqpp.py --preset stairs --resume   # then the stairs phase, on the same run
+    python recipes/dreamwaqpp.py --preset lineage     # the released checkpoint's five phases, as one schedule
     python recipes/dreamwaqpp.py --resume             # continue runs/dreamwaqpp/checkpoint.pt
     python recipes/dreamwaqpp.py --help               # every field, e.g. --env.num-envs 1024 --ppo.lr 3e-4
 """
@@ -17,6 +18,7 @@ import tyro
 
 from dwqpp.training.checkpoint import CheckpointError
 from dwqpp.training.config import PRESETS, TrainCfg
+from dwqpp.training.schedule import ScheduleError, train_command
 from dwqpp.training.trainer import Trainer, summary
 
 
@@ -39,4 +41,7 @@ def main(cfg: TrainCfg) -> None:
 
 
 if __name__ == "__main__":
-    main(parse(sys.argv[1:]))
+    try:                                         # one run, or the phases of a preset's schedule (--preset lineage)
+        print("\n".join(train_command(parse, sys.argv[1:])))
+    except (CheckpointError, ScheduleError) as e:
+        raise SystemExit(str(e)) from None

@@ -25,7 +25,7 @@ from dwqpp.evaluation.report import markdown, write_json
 from dwqpp.evaluation.runner import PHYSICS
 from dwqpp.evaluation.seeds import plot_seeds, seed_table, seeds_markdown
 from dwqpp.training.checkpoint import CheckpointError, read_policy, read_state
-from dwqpp.training.trainer import Trainer, summary
+from dwqpp.training.schedule import ScheduleError, train_command
 
 RECIPES = ("dreamwaqpp", "dreamwaq")
 
@@ -58,21 +58,23 @@ def main(argv: list[str] | None = None) -> None:
         if flag in train_args:
             raise SystemExit(f"{flag} is set per seed by this recipe; leave it out of the training flags")
     parse = training_parser(a.recipe)
-    cfgs = {s: parse([*train_args, "--seed", str(s), "--out-dir", str(a.out_dir / f"seed{s}"), "--resume",
-                      "--fresh-if-missing"]) for s in a.seeds}                     # every flag checked up front
+    argvs = {s: [*train_args, "--seed", str(s), "--out-dir", str(a.out_dir / f"seed{s}")] for s in a.seeds}
+    cfgs = {s: parse(v) for s, v in argvs.items()}                                # every flag checked up front
     physics = list(PHYSICS) if a.physics == "both" else [a.physics]
     command = "python recipes/seeds.py " + " ".join(argv)
     for s, cfg in cfgs.items():
-        try:
-            trainer = Trainer(cfg)
-        except CheckpointError as e:
+        try:                                   # one run, or the phases of the preset's schedule, resumed
+            lines = train_command(parse, argvs[s] if cfg.schedule else [*argvs[s], "--resume", "--fresh-if-missing"])
+        except (CheckpointError, ScheduleError) as e:
             raise SystemExit(str(e)) from None
-        print(f"seed {s}: " + summary(trainer, trainer.run()))
-        if trainer.iteration < cfg.iterations:                     # stopped by --max-minutes: continue next call
-            print(f"seed {s} stopped at iteration {trainer.iteration} of {cfg.iterations}; run the same command "
-                  "again to continue it (the later seeds wait)")
+        print("\n".join(f"seed {s}: {line}" for line in lines))
+        run = Path(cfg.out_dir)
+        iteration, final = int(read_state(run / "checkpoint.pt")["iteration"]), cfg.iterations
+        if iteration < final:                                         # stopped by --max-minutes: continue next call
+            print(f"seed {s} stopped at iteration {iteration} of {final}; run the same command again to continue it "
+                  "(the later seeds wait)")
             break
-        evaluate_seed(Path(cfg.out_dir), f"seed{s}", a, physics, command)
+        evaluate_seed(run, f"seed{s}", a, physics, command)
     write_summary(a.out_dir, a.seeds, physics, command)
 
 

@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
+from typing import Annotated
+
+import tyro
 
 from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.quadruped import QuadrupedCfg
@@ -86,6 +89,23 @@ class ObsPipelineCfg:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Phase:
+    """One phase of a schedule: the recipe's flags for it and the iteration at which it ends."""
+
+    name: str
+    until: int                        # the phase trains up to this iteration (counted over the whole run)
+    flags: tuple[str, ...] = ()       # command-line flags of the training recipe for this phase
+
+    def __post_init__(self) -> None:
+        if self.until < 1:
+            raise ValueError(f"phase {self.name!r}: until must be >= 1, got {self.until}")
+        for flag in ("--resume", "--iterations", "--out-dir", "--preset", "--seed"):
+            if flag in self.flags:
+                raise ValueError(f"phase {self.name!r}: {flag} is set by the schedule or the command line, not a "
+                                 "phase")
+
+
+@dataclass(frozen=True, kw_only=True)
 class TrainCfg:
     """One training run. ``python recipes/dreamwaqpp.py --help`` lists every field."""
 
@@ -131,6 +151,9 @@ class TrainCfg:
     collector: str = "local"         # "local": one process; "ray": TorchRL's RayCollector (training/collect.py)
     ray_workers: int = 2             # W Ray workers, each with num_envs / W robots (collector="ray")
     ray_address: str = ""            # "": a private Ray on loopback; else ray.init(address=...), e.g. "auto"
+    # phases of the run, each its own recipe flags up to an iteration (training/schedule.py); () = one phase. Set by
+    # presets (--preset lineage), not on the command line
+    schedule: Annotated[tuple[Phase, ...], tyro.conf.Suppress] = ()
 
     def __post_init__(self) -> None:
         if self.iterations < 1:
@@ -204,6 +227,39 @@ def stairs_preset() -> TrainCfg:
                                iterations=3000)     # out_dir as the CPU preset's: --resume continues its run
 
 
+# The released checkpoint's stairs phases as flags (its model card; docs/experiments.md, "The lineage of the released
+# checkpoint"): a stairs-heavy grid from 2 cm, straighter commands, then the foot-clearance cost and its look-ahead
+STAIRS_GRID = ("--env.terrain.proportions", "0.0625", "0.125", "0.0625", "0.0625", "0.375", "0.1875", "0.0625",
+               "0.0625", "--env.commands.yaw-rate", "-0.25", "0.25")
+LINEAGE = (
+    Phase(name="walk", until=424),
+    Phase(name="stairs, clearance -5", until=675,
+          flags=(*STAIRS_GRID, "--env.terrain.min-step-height", "0.02", "--env.rewards.foot-clearance", "-5.0")),
+    Phase(name="clearance look-ahead", until=1025,
+          flags=(*STAIRS_GRID, "--env.terrain.min-step-height", "0.02", "--env.rewards.foot-clearance", "-5.0",
+                 "--env.rewards.foot-clearance-lookahead", "0.1")),
+    Phase(name="clearance -10", until=1575,
+          flags=(*STAIRS_GRID, "--env.terrain.min-step-height", "0.02", "--env.rewards.foot-clearance", "-10.0",
+                 "--env.rewards.foot-clearance-lookahead", "0.1")),
+    Phase(name="7-16 cm, lr 3e-4, average", until=2027,
+          flags=(*STAIRS_GRID, "--env.terrain.min-step-height", "0.07", "--env.terrain.max-step-height", "0.16",
+                 "--env.rewards.foot-clearance", "-5.0", "--env.rewards.foot-clearance-lookahead", "0.1",
+                 "--ppo.lr", "3e-4", "--ppo.ema-decay", "0.99", "--keep-every", "100")),
+)
+
+
+def lineage_preset() -> TrainCfg:
+    """The released checkpoint's five phases as one declared schedule (training/schedule.py), from scratch.
+
+    ``python recipes/dreamwaqpp.py --preset lineage`` runs them one after another on one run folder, each a resume
+    of the one before with its own flags, as the model card of ``checkpoints/dreamwaqpp/`` lists them; run it again
+    to continue. It is the schedule, not the run: the released phases ran on earlier code (no action clamp in
+    phases 1-4, the TorchRL loss path, other MuJoCo versions) and one draw of it is one draw (docs/experiments.md).
+    """
+    return dataclasses.replace(cpu_preset(), schedule=LINEAGE, iterations=LINEAGE[-1].until,
+                               out_dir="runs/lineage")
+
+
 def large_preset() -> TrainCfg:
     """Paper-sized: 4,096 robots, full-width networks (paper widths); for a big machine or a GPU backend.
 
@@ -227,4 +283,5 @@ def blind(cfg: TrainCfg) -> TrainCfg:
                                loss=dreamwaq_loss_cfg())
 
 
-PRESETS = {"cpu": cpu_preset, "smoke": smoke_preset, "stairs": stairs_preset, "large": large_preset}
+PRESETS = {"cpu": cpu_preset, "smoke": smoke_preset, "stairs": stairs_preset, "large": large_preset,
+           "lineage": lineage_preset}
