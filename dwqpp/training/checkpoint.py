@@ -75,8 +75,10 @@ def size_mismatches(saved: dict, cfg: TrainCfg) -> list[str]:
     for f in SIZE_FIELDS:
         a, b = _field(saved, f), _field(now, f)
         if a is not None and _plain(a) != _plain(b):
-            out.append(f"{f}: {a} -> {b}" if not isinstance(a, dict) else
-                       f"{f}.{next(k for k in a if _plain(a[k]) != _plain((b or {}).get(k)))} differs")
+            if not isinstance(a, dict):
+                out.append(f"{f}: {a} -> {b}")
+            elif any(_plain(a[k]) != _plain((b or {}).get(k)) for k in a):    # a field added since: not a size
+                out.append(f"{f}.{next(k for k in a if _plain(a[k]) != _plain((b or {}).get(k)))} differs")
     return out
 
 
