@@ -20,6 +20,7 @@ from dwqpp.modules.actor_critic import Actor, Critic
 from dwqpp.modules.context import DreamWaQEncoder, DreamWaQppEncoder
 from dwqpp.modules.fusion import HeightEncoder
 from dwqpp.modules.policy import BlindPolicyModule, PolicyModule
+from dwqpp.objectives.adaboot import AdaBoot
 from dwqpp.objectives.dreamwaqpp_loss import DreamWaQppLoss
 from dwqpp.training.config import TrainCfg
 from dwqpp.transforms.delay import ProprioDelay
@@ -59,7 +60,7 @@ class RolloutNoise(TensorDictModuleBase):
     """Writes the latent noise (eps_p, eps_pe ~ N(0, I)) and the AdaBoot mask (~ Bernoulli(p_boot), Eq. 7) before
     the actor, so the PPO update can recompute the exact rollout policy. ``deterministic``: zeros and v_hat."""
 
-    def __init__(self, eps_p_dim: int, eps_pe_dim: int | None, p_boot: nn.Module, *,
+    def __init__(self, eps_p_dim: int, eps_pe_dim: int | None, p_boot: AdaBoot, *,
                  generator: torch.Generator, scale: float = 1.0) -> None:
         super().__init__()
         self.scale = scale                      # 1: z ~ N(mu, sigma) as the paper; 0: the policy reads z = mu
@@ -79,8 +80,7 @@ class RolloutNoise(TensorDictModuleBase):
         td.set("eps_p", self.scale * torch.randn(n, self.eps_p_dim, generator=self.generator, device=dev))
         if self.eps_pe_dim:
             td.set("eps_pe", self.scale * torch.randn(n, self.eps_pe_dim, generator=self.generator, device=dev))
-        p = float(self.p_boot.p_boot)                                                     # AdaBoot buffer
-        td.set("boot_mask", torch.rand(n, 1, generator=self.generator, device=dev) < p)
+        td.set("boot_mask", self.p_boot.sample(n, generator=self.generator)[:, None])   # AdaBoot, Eq. 7
         return td
 
 
