@@ -85,7 +85,7 @@ def main() -> None:
                         bad_keys.add(name)
             totals["resets"] += int(nxt["done"].sum())
             totals["robot_steps"] += a.num_envs
-        totals["nonfinite_resets"] += int(env.base_env.info["nonfinite_resets"].sum())
+        totals["nonfinite_resets"] += int(env.base_env.task.info["nonfinite_resets"].sum())
         env.close()
         ends = ", ".join(f"{name} {'high' if (bits >> i) & 1 else 'low'}" for i, name in enumerate(RANGES))
         print(f"block {b + 1}/{a.blocks} ({ends}): {steps_per_block} steps x {a.num_envs} robots")

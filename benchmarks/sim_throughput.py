@@ -110,7 +110,7 @@ def per_kind_cost(env: QuadrupedEnv, robots: int = 128, steps: int = 60, repeats
             qpos[:, 2] = env.terrain_height(xy).double().numpy() + env.cfg.robot.spawn_height
             qpos[:, env.index.joint_qpos] = env.cfg.robot.default_pose
             if env.cfg.box_slots is not None:                  # each robot gets the terrain boxes around it
-                c, h, _ = select_boxes(env._boxes, xy, env.cfg.box_slots.window, env.cfg.box_slots.slots)
+                c, h, _ = select_boxes(env.physics.boxes, xy, env.cfg.box_slots.window, env.cfg.box_slots.slots)
                 sim.set_boxes(torch.arange(robots), c, h)
             b.forward()
             ctrl = b.bind("ctrl")

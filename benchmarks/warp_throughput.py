@@ -41,10 +41,11 @@ def warp_twin(env: QuadrupedEnv, device: str, graph: bool) -> WarpBackend:
     sim = WarpBackend(env.model, env.index, n, cfg.physics.substeps, cfg.robot.kp, cfg.robot.kd, device=device,
                       graph=graph)
     ids = torch.arange(n)
-    sim.set_physics(ids, env.physics_params)
+    sim.set_physics(ids, env.task.physics_params)
     sim.reset(ids, env.sim.qpos(), env.sim.qvel())
     if cfg.box_slots is not None:
-        centres, halfs, _ = select_boxes(env._boxes, env.sim.qpos()[:, :2], cfg.box_slots.window, cfg.box_slots.slots)
+        centres, halfs, _ = select_boxes(env.physics.boxes, env.sim.qpos()[:, :2], cfg.box_slots.window,
+                                         cfg.box_slots.slots)
         sim.set_boxes(ids, centres, halfs)
     return sim
 

@@ -99,7 +99,7 @@ def _log_step(base, td, parents: np.ndarray, bodies: np.ndarray) -> None:
         age = td["memory_age"][mask].numpy()
         colors = np.stack([np.clip(1 - age / 25, 0, 1), 0.3 * np.ones_like(age), np.clip(age / 25, 0, 1)], -1)
         rr.log("world/memory", rr.Points3D(pts[mask].numpy(), colors=colors, radii=0.01))
-    off = base._scan_xy
+    off = base.observe.scan_xy
     yaw = torch.atan2(rot[:, 1, 0], rot[:, 0, 0])
     c, s = yaw.cos()[:, None], yaw.sin()[:, None]
     xy = torch.stack((c * off[:, 0] - s * off[:, 1], s * off[:, 0] + c * off[:, 1]), -1) + pos[:, None, :2]

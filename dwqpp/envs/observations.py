@@ -73,3 +73,12 @@ def privileged_obs(v: Tensor, omega: Tensor, gravity: Tensor, command: Tensor, q
         ),
         dim=-1,
     )
+
+
+def all_finite(*xs: Tensor) -> bool:
+    """Whether every element of the float tensors xs is finite, from one sum per tensor.
+
+    A NaN or an infinity makes its sum non-finite; a False may also be an overflow of finite values, so callers
+    re-check element-wise when this is False. Much cheaper than ``torch.isfinite(x).all()`` on large tensors.
+    """
+    return bool(torch.isfinite(torch.stack([x.sum() for x in xs]).sum()))

@@ -89,8 +89,8 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
     base = env.base_env
     td = env.reset()                                     # robots on a line across the tile (spawn_line), facing +x
     if sc.vx_max is not None:
-        base.commands[:, 0] = torch.linspace(sc.vx, sc.vx_max, num_robots)
-        td[layout.COMMAND_KEY] = base.commands.clone()
+        base.task.commands[:, 0] = torch.linspace(sc.vx, sc.vx_max, num_robots)
+        td[layout.COMMAND_KEY] = base.task.commands.clone()
     x0 = base.sim.qpos()[:, 0].clone()
     steps = round(sc.seconds / base.dt)
     rec: dict[str, list[torch.Tensor]] = {k: [] for k in ("x", "term", "cmd", "v", "v_hat", "calf", "dist",
@@ -98,7 +98,7 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
                                                            "foot_contact")}
     for _ in range(steps):
         yaw = yaw_of(base.sim.qpos()[:, 3:7])
-        base.commands[:, 2] = (-0.5 * torch.atan2(yaw.sin(), yaw.cos())).clamp(-1.0, 1.0)   # hold heading +x
+        base.task.commands[:, 2] = (-0.5 * torch.atan2(yaw.sin(), yaw.cos())).clamp(-1.0, 1.0)   # hold heading +x
         td = policy(td)
         if keep_records:
             for k in ("z_p", "z_e", "z_pe"):

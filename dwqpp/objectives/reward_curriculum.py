@@ -3,20 +3,17 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import torch
 from torch import Tensor, nn
 
-# Initial weights w_0 (paper Table "Initial weight w_0 for selected style rewards"; docs/reference.md, "Reward
-# curriculum"), keyed by the term names of ``dwqpp.envs.rewards.RewardCfg``; before the x dt scaling the env applies.
-STYLE_WEIGHTS_W0: tuple[tuple[str, float], ...] = (
-    ("style_joint_torque", -5e-6),
-    ("style_joint_vel", -6e-6),
-    ("style_joint_acc", -7.5e-8),
-    ("style_action_rate", -1.5e-5),
-    ("style_smoothness", -1.5e-5),
-)
+# The style terms the curriculum anneals (DreamWaQ++ Sec. Reward Functions, Table "Initial weight w_0 for selected style
+# rewards"), keyed by the term names of ``dwqpp.envs.rewards.RewardCfg``. Their initial weights w_0 are the env's own
+# reward weights (``RewardCfg.style_*``, the one place they are set); the curriculum only schedules them.
+STYLE_TERMS: tuple[str, ...] = ("style_joint_torque", "style_joint_vel", "style_joint_acc", "style_action_rate",
+                                "style_smoothness")
 
 
 def annealed_weights(w0: Tensor, decay: float, iteration: Tensor | int) -> Tensor:
@@ -35,24 +32,25 @@ def annealed_weights(w0: Tensor, decay: float, iteration: Tensor | int) -> Tenso
 
 @dataclass(frozen=True, kw_only=True)
 class RewardCurriculumCfg:
-    """Reward curriculum (DreamWaQ++ Eq. 15)."""
+    """Reward curriculum (DreamWaQ++ Eq. 15): which terms are annealed, and how fast."""
 
     decay: float = 0.998  # λ, per learning iteration
-    initial_weights: tuple[tuple[str, float], ...] = STYLE_WEIGHTS_W0  # (term name, w_0)
+    terms: tuple[str, ...] = STYLE_TERMS  # annealed terms; w_0 of each is its weight in the env's reward config
 
     def __post_init__(self) -> None:
         if not 0.0 < self.decay <= 1.0:
             raise ValueError(f"decay (λ) must be in (0, 1], got {self.decay}")
-        names = [n for n, _ in self.initial_weights]
-        if len(set(names)) != len(names):
-            raise ValueError(f"initial_weights has duplicate term names: {names}")
-        for n, w in self.initial_weights:
-            if not math.isfinite(w):
-                raise ValueError(f"initial_weights[{n!r}] must be finite, got {w}")
+        if len(set(self.terms)) != len(self.terms):
+            raise ValueError(f"terms has duplicate term names: {self.terms}")
 
 
 class RewardCurriculum(nn.Module):
     """Stateful wrapper of :func:`annealed_weights`; the iteration counter lives in a buffer (``state_dict`` resumes).
+
+    Args:
+        cfg: decay and annealed terms.
+        initial_weights: w_0 of every term in ``cfg.terms`` (the trainer passes the env's reward weights, so they
+            are defined once).
 
     The recipe calls :meth:`step` once per learning iteration and hands the returned ``{name: w_i}`` to the env
     (``QuadrupedEnv.set_reward_weights``). :meth:`weights` gives the current weights without stepping.
@@ -61,14 +59,20 @@ class RewardCurriculum(nn.Module):
     iteration: Tensor
     w0: Tensor
 
-    def __init__(self, cfg: RewardCurriculumCfg | None = None) -> None:
+    def __init__(self, cfg: RewardCurriculumCfg, initial_weights: Mapping[str, float]) -> None:
         super().__init__()
-        self.cfg = cfg if cfg is not None else RewardCurriculumCfg()
-        self.names = tuple(n for n, _ in self.cfg.initial_weights)
+        self.cfg = cfg
+        missing = [n for n in cfg.terms if n not in initial_weights]
+        if missing:
+            raise ValueError(f"reward curriculum: no initial weight for term {missing[0]!r} (initial_weights has "
+                             f"{sorted(initial_weights)})")
+        w0 = [float(initial_weights[n]) for n in cfg.terms]
+        for n, w in zip(cfg.terms, w0, strict=True):
+            if not math.isfinite(w):
+                raise ValueError(f"reward curriculum: initial weight of {n!r} must be finite, got {w}")
+        self.names = cfg.terms
         self.register_buffer("iteration", torch.zeros((), dtype=torch.int64))
-        self.register_buffer(
-            "w0", torch.tensor([w for _, w in self.cfg.initial_weights], dtype=torch.float64), persistent=False
-        )  # from the cfg, not checkpointed
+        self.register_buffer("w0", torch.tensor(w0, dtype=torch.float64), persistent=False)  # config, not state
 
     def weights(self) -> dict[str, float]:
         """Current weights w_i, keyed by term name."""

@@ -10,14 +10,16 @@ from typing import TYPE_CHECKING
 
 import torch
 
-from dwqpp.training.config_io import config_from_dict, config_to_dict
+from dwqpp.training.config_io import config_from_dict, config_to_dict, upgrade_config
 
 if TYPE_CHECKING:
     from dwqpp.training.config import TrainCfg
     from dwqpp.training.trainer import Trainer
 
-# 2: the config as plain data (config_io), loadable with weights_only=True; 1: the config pickled (convert.py)
-FORMAT_VERSION = 2
+# 3: the style reward weights in env.rewards only; 2: the config as plain data (config_io), loadable with
+# weights_only=True, read and upgraded to 3 at load (config_io.upgrade_config); 1: the config pickled (convert.py)
+FORMAT_VERSION = 3
+READABLE_FORMATS = (2, 3)
 
 
 class CheckpointError(ValueError):
@@ -49,9 +51,12 @@ def read_state(path: Path) -> dict:
                               f"one before as {previous_checkpoint(path).name}") from None
     if not isinstance(state, dict) or "model" not in state or "config" not in state:
         raise CheckpointError(f"{path} is a torch file but not a dwqpp checkpoint (no model and config entries)")
-    if state.get("format") != FORMAT_VERSION:
-        raise CheckpointError(f"{path}: checkpoint format {state.get('format')} is not {FORMAT_VERSION}, the format "
-                              "this version reads")
+    if state.get("format") not in READABLE_FORMATS:
+        raise CheckpointError(f"{path}: checkpoint format {state.get('format')} is not one this version reads "
+                              f"({', '.join(map(str, READABLE_FORMATS))}); it was written by a newer dwqpp")
+    if state["format"] != FORMAT_VERSION:
+        state["config"] = upgrade_config(state["config"], state["format"])
+        state["format"] = FORMAT_VERSION
     return state
 
 
@@ -119,7 +124,7 @@ def resume_source(cfg: TrainCfg) -> tuple[Path, dict] | None:
 
 
 def _generators(trainer: Trainer) -> dict[str, torch.Generator]:
-    gens = {"shuffle": trainer.shuffle, "noise": trainer.agent.noise.generator, "env": trainer.base_env._gen}
+    gens = {"shuffle": trainer.shuffle, "noise": trainer.agent.noise.generator, "env": trainer.base_env.generator}
     for i, t in enumerate(trainer.env.transform):
         g = getattr(t, "generator", None)
         if isinstance(g, torch.Generator):
@@ -145,7 +150,7 @@ def save_checkpoint(path: Path, trainer: Trainer) -> None:
         **({"model_ema": ema, "ema_decay": trainer.average.decay} if ema is not None else {}),
         "optimizer": trainer.optim.state_dict(),
         "reward_curriculum": trainer.curriculum.state_dict(),
-        "terrain_levels": trainer.base_env.levels.clone(),
+        "terrain_levels": trainer.base_env.task.levels.clone(),
         "generators": {k: g.get_state() for k, g in _generators(trainer).items()},
         "config": config_to_dict(trainer.cfg),           # plain data, rebuilt and validated by config_from_dict
     }
@@ -197,8 +202,8 @@ def load_checkpoint(path: Path, trainer: Trainer, state: dict | None = None) -> 
         group["lr"] = trainer.lr
     trainer.curriculum.load_state_dict(state["reward_curriculum"])
     levels = state["terrain_levels"]
-    if levels.shape == trainer.base_env.levels.shape:
-        trainer.base_env.levels.copy_(levels)
+    if levels.shape == trainer.base_env.task.levels.shape:
+        trainer.base_env.task.levels.copy_(levels)
     # The running episode return and length are not restored: the resumed env starts every robot's episode afresh,
     # and counting on from the saved ones gave episodes of up to 1,300 steps (the limit is 1,000) right after each
     # restart, in the logged lengths and in the returns AdaBoot reads (Eq. 7). Older checkpoints still hold them.

@@ -186,6 +186,14 @@ class TrainCfg:
         mb = self.env.num_envs * self.ppo.steps_per_env // self.ppo.minibatches
         if mb < 2:
             raise ValueError(f"a minibatch must hold >= 2 samples (num_envs * steps_per_env / minibatches = {mb})")
+        unknown = [n for n in self.reward_curriculum.terms if n not in self.env.rewards.term_names]
+        if unknown:
+            raise ValueError(f"reward_curriculum.terms: {unknown[0]!r} is not a reward term of env.rewards (terms: "
+                             f"{', '.join(self.env.rewards.term_names)})")
+
+    def style_weights(self) -> dict[str, float]:
+        """w_0 of the reward curriculum's terms: their weights in ``env.rewards`` (Eq. 15)."""
+        return {n: getattr(self.env.rewards, n) for n in self.reward_curriculum.terms}
 
     @property
     def frames_per_iteration(self) -> int:

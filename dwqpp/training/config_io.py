@@ -9,12 +9,32 @@ the checkpoint was written) takes its default.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import types
 import typing
 from typing import Any
 
 from dwqpp.training.config import TrainCfg
+
+
+def upgrade_config(data: dict, version: int) -> dict:
+    """A config dict written by checkpoint format ``version`` (2 or later) as the current format's (a new dict).
+
+    - 2 -> 3: the reward curriculum's initial weights (``reward_curriculum.initial_weights``, pairs of term and w_0)
+      move to the env's reward weights, which they overrode at every iteration (``env.rewards.<term> = w_0``); the
+      curriculum keeps the term names (``reward_curriculum.terms``).
+    """
+    data = copy.deepcopy(data)
+    if version <= 2:
+        rc = data.get("reward_curriculum")
+        if isinstance(rc, dict) and "initial_weights" in rc:
+            pairs = rc.pop("initial_weights")
+            rc["terms"] = [name for name, _ in pairs]
+            rewards = data.setdefault("env", {}).setdefault("rewards", {})
+            for name, w0 in pairs:
+                rewards[name] = w0
+    return data
 
 
 def config_to_dict(cfg: Any) -> dict:

@@ -10,6 +10,8 @@ unpickles the old file (``weights_only=False``): convert only checkpoints you tr
 
 - ``context.velocity_input`` missing: ``"z"`` (the velocity head read the sampled z^p before the field existed);
 - ``env.action_clip`` missing: ``0.0`` (actions reached the robot unclamped before the clamp existed);
+- ``reward_curriculum.initial_weights``: the weights become ``env.rewards``' style weights, the names
+  ``reward_curriculum.terms`` (as ``config_io.upgrade_config`` does for format 2);
 - ``env.box_slots`` at the old default window 1.5 m / refresh 0.75 m: the current default (that window overflowed
   the box slots on stairs; the simulator's box selection, not the policy).
 """
@@ -40,6 +42,12 @@ def upgrade_format1_config(cfg: TrainCfg) -> TrainCfg:
     if slots is not None and (slots.window, slots.refresh) == OLD_BOX_WINDOW:
         object.__setattr__(cfg.env, "box_slots", dataclasses.replace(slots, window=BoxSlotCfg().window,
                                                                      refresh=BoxSlotCfg().refresh))
+    rc = cfg.reward_curriculum
+    if "terms" not in vars(rc):                  # format 2 -> 3 (config_io.upgrade_config): w_0 moves to env.rewards
+        pairs = vars(rc).pop("initial_weights", ())
+        object.__setattr__(rc, "terms", tuple(n for n, _ in pairs) or type(rc)().terms)
+        if pairs:
+            object.__setattr__(cfg.env, "rewards", dataclasses.replace(cfg.env.rewards, **dict(pairs)))
     for f in dataclasses.fields(cfg):            # other later fields: their defaults, made explicit in the dict
         if f.name not in vars(cfg):
             object.__setattr__(cfg, f.name, getattr(TrainCfg(), f.name))

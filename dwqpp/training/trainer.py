@@ -64,7 +64,7 @@ class Trainer:
         self._undo = _StepUndo(self.params, self.optim)                     # trust-region guard (ppo.max_kl)
         self.lr = cfg.ppo.lr
         self.average = WeightAverage(self.loss, cfg.ppo.ema_decay) if cfg.ppo.ema_decay > 0 else None
-        self.curriculum = RewardCurriculum(cfg.reward_curriculum)
+        self.curriculum = RewardCurriculum(cfg.reward_curriculum, cfg.style_weights())
         self.iteration = 0
         self.frames = 0
         self.wall = 0.0

@@ -37,13 +37,13 @@ def test_partial_reset_touches_only_masked_rows() -> None:
     for _ in range(10):
         td = env.rand_step(td)
         td = td["next"]
-    steps_before = env.episode_step.clone()
+    steps_before = env.task.episode_step.clone()
     qpos_before = env.sim.qpos().clone()
     mask = torch.tensor([True, False, True, False, False, False])[:, None]
     out = env.reset(TensorDict({"_reset": mask}, batch_size=[6]))
     assert out.batch_size == torch.Size([6])
-    assert (env.episode_step[mask[:, 0]] == 0).all()
-    assert torch.equal(env.episode_step[~mask[:, 0]], steps_before[~mask[:, 0]])
+    assert (env.task.episode_step[mask[:, 0]] == 0).all()
+    assert torch.equal(env.task.episode_step[~mask[:, 0]], steps_before[~mask[:, 0]])
     assert torch.equal(env.sim.qpos()[~mask[:, 0]], qpos_before[~mask[:, 0]])
     check_env_specs(env)      # and the specs still hold after a partial reset
 
@@ -82,7 +82,7 @@ def test_zero_action_stands_at_every_randomization_extreme() -> None:
                                     episode_length_s=60.0), seed=1)
     env.reset()
     ids = torch.arange(n)
-    env.physics_params[:] = corners
+    env.task.physics_params[:] = corners
     env.sim.set_physics(ids, corners)
     zero = TensorDict({"action": torch.zeros(n, 12)}, batch_size=[n])
     fell = torch.zeros(n, dtype=torch.bool)
@@ -93,7 +93,7 @@ def test_zero_action_stands_at_every_randomization_extreme() -> None:
         min_h = torch.minimum(min_h, env.sim.qpos()[:, 2])
     assert not fell.any(), f"{int(fell.sum())} robots fell"
     assert min_h.min() > 0.15, f"lowest base height {min_h.min():.3f} m"
-    assert env.info["nonfinite_resets"].sum() == 0
+    assert env.task.info["nonfinite_resets"].sum() == 0
 
 
 def test_height_scan_reproduces_staircase_within_1cm() -> None:
@@ -112,7 +112,7 @@ def test_height_scan_reproduces_staircase_within_1cm() -> None:
     qpos[:, 2] = env.terrain_height(qpos[:, :2]) + 0.35
     env.teleport(torch.arange(4), qpos)
     q, qd = env.sim.qpos(), env.sim.qvel()
-    td = env._observe(q[:, None].expand(-1, 4, -1), qd[:, None].expand(-1, 4, -1))    # observe the new poses
+    td = env.observe(q[:, None].expand(-1, 4, -1), qd[:, None].expand(-1, 4, -1))    # observe the new poses
     scan = td[layout.HEIGHT_SCAN] + env.sim.qpos()[:, 2:3]                             # world heights [4, 187]
     data = mujoco.MjData(env.model)
     mujoco.mj_forward(env.model, data)
@@ -123,7 +123,7 @@ def test_height_scan_reproduces_staircase_within_1cm() -> None:
     err = []
     for i in range(4):
         c, s = np.cos(yaw[i]), np.sin(yaw[i])
-        for k, (ox, oy) in enumerate(env._scan_xy.numpy()):
+        for k, (ox, oy) in enumerate(env.observe.scan_xy.numpy()):
             x = float(qpos[i, 0] + c * ox - s * oy)
             y = float(qpos[i, 1] + s * ox + c * oy)
             d = mujoco.mj_ray(env.model, data, np.array([x, y, 5.0]), np.array([0, 0, -1.0]), geomgroup, 1, -1, gid)
@@ -168,7 +168,7 @@ def test_nonfinite_robot_is_reset_alone_and_counted() -> None:
     env.sim.set_qvel(torch.tensor([2]), qvel[2:3])
     out = env._step(TensorDict({"action": torch.zeros(4, 12)}, batch_size=[4]))
     assert out["terminated"][:, 0].tolist() == [False, False, True, False]
-    assert env.info["nonfinite_resets"].tolist() == [0.0, 0.0, 1.0, 0.0]
+    assert env.task.info["nonfinite_resets"].tolist() == [0.0, 0.0, 1.0, 0.0]
     assert out["reward"][2, 0] == 0.0
     for key, val in out.items(True, True):
         if val.is_floating_point():
@@ -177,7 +177,7 @@ def test_nonfinite_robot_is_reset_alone_and_counted() -> None:
     act = torch.zeros(4, 12)
     act[1, 0] = float("inf")
     out = env._step(TensorDict({"action": act}, batch_size=[4]))
-    assert out["terminated"][1, 0] and env.info["nonfinite_resets"][1] == 1.0
+    assert out["terminated"][1, 0] and env.task.info["nonfinite_resets"][1] == 1.0
 
 
 def test_runaway_actions_are_clamped_before_the_robot_and_the_costs_and_counted() -> None:
@@ -191,12 +191,12 @@ def test_runaway_actions_are_clamped_before_the_robot_and_the_costs_and_counted(
         act[0, :3] = torch.tensor([1e4, -1e4, 3.0])
         out = env._step(TensorDict({"action": act}, batch_size=[2]))
         if clip:
-            assert env.actions[0, :3].tolist() == [10.0, -10.0, 3.0] and env.actions[1].eq(0).all()
-            assert env.info["action_clipped"].tolist() == pytest.approx([2 / 12, 0.0])
+            assert env.task.actions[0, :3].tolist() == [10.0, -10.0, 3.0] and env.task.actions[1].eq(0).all()
+            assert env.task.info["action_clipped"].tolist() == pytest.approx([2 / 12, 0.0])
             assert out["proprio"][0, 33:36].tolist() == pytest.approx([10.0, -10.0, 3.0])      # last action, clamped
         else:
-            assert env.actions[0, 0] == 1e4 and env.info["action_clipped"].eq(0).all()
-        costs[clip] = float(R.cost_action_rate(env.actions, env.last_actions)[0])
+            assert env.task.actions[0, 0] == 1e4 and env.task.info["action_clipped"].eq(0).all()
+        costs[clip] = float(R.cost_action_rate(env.task.actions, env.task.last_actions)[0])
     assert costs[10.0] == pytest.approx(10.0**2 * 2 + 3.0**2) and costs[0.0] == pytest.approx(2e8 + 9.0)
 
 
@@ -222,7 +222,7 @@ def test_trunk_head_thigh_and_calf_contacts_register() -> None:
                                     randomization=RandomizationCfg(enabled=False, push_vel=0.0)), seed=0)
     env.reset()
     qpos = env.sim.qpos().clone()
-    jq = env._jq
+    jq = env.physics.jq
     qpos[0, 2] = 0.04                                  # lying on the belly, legs spread out sideways
     qpos[0, jq] = torch.tensor([0.8, 0.0, -0.9, -0.8, 0.0, -0.9] * 2)
     qpos[1, 2] = 0.06                                  # kneeling: folded legs, thighs and calves on the ground
@@ -234,7 +234,7 @@ def test_trunk_head_thigh_and_calf_contacts_register() -> None:
     sd = env.sim.sensordata()
     assert (sd[0, env.index.sensor_trunk] > 0).any() and out["terminated"][0, 0]
     assert (sd[1, env.index.sensor_calf] > 0).all() and (sd[1, env.index.sensor_thigh] > 0).all()
-    assert env.info["calf_collisions"][1] >= 2
+    assert env.task.info["calf_collisions"][1] >= 2
     assert (sd[2, env.index.sensor_trunk] > 0).any() and out["terminated"][2, 0]
 
 
@@ -282,13 +282,13 @@ def test_feet_air_excess_term_charges_feet_held_up_while_commanded_to_move() -> 
     qpos, qvel = env.sim.qpos().clone(), torch.zeros_like(env.sim.qvel())
     qpos[:, 2] += 0.3
     env.sim.reset(torch.arange(2), qpos, qvel)
-    env.commands[:] = torch.tensor([[0.8, 0.0, 0.0], [0.0, 0.0, 0.0]])
+    env.task.commands[:] = torch.tensor([[0.8, 0.0, 0.0], [0.0, 0.0, 0.0]])
     env.pop_reward_terms()
     expected = []
     for _ in range(5):
         env._step(TensorDict({"action": torch.zeros(2, 12)}, batch_size=[2]))
-        expected.append(R.cost_feet_air_excess(env.air_time, torch.tensor([True, False]), limit))   # [2]
-    assert env.air_time[0].min() > limit                                     # the feet were up long enough
+        expected.append(R.cost_feet_air_excess(env.task.air_time, torch.tensor([True, False]), limit))   # [2]
+    assert env.task.air_time[0].min() > limit                                     # the feet were up long enough
     want = w * env.dt * torch.stack(expected).mean(0)                        # [2] per robot, x dt
     assert want[0] < 0 and want[1] == 0
     assert abs(env.pop_reward_terms()["feet_air_excess"] - float(want.mean())) < 1e-7
@@ -301,12 +301,12 @@ def test_curriculum_asks_for_the_distance_of_the_time_an_episode_was_allotted() 
     env.reset()
     steps = env.cfg.max_episode_steps
     one_second = round(1.0 / env.dt)
-    env.levels[:] = 1
-    env.episode_start[:] = torch.tensor([0, steps - one_second, 0, steps - one_second])
-    env.commands[:] = torch.tensor([1.0, 0.0, 0.0])                       # 1 m/s forward
+    env.task.levels[:] = 1
+    env.task.episode_start[:] = torch.tensor([0, steps - one_second, 0, steps - one_second])
+    env.task.commands[:] = torch.tensor([1.0, 0.0, 0.0])                       # 1 m/s forward
     walked = torch.tensor([[1.0, 0.0], [1.0, 0.0], [0.2, 0.0], [0.2, 0.0]])
-    env.start_xy[:] = env.sim.qpos()[:, :2] - walked                       # 1 m, 1 m, 0.2 m, 0.2 m from the start
-    env._reset_robots(torch.arange(4))
+    env.task.start_xy[:] = env.sim.qpos()[:, :2] - walked                       # 1 m, 1 m, 0.2 m, 0.2 m from the start
+    env.task.reset(torch.arange(4))
     # asked 20 m -> 1 m < 10 demoted; asked 1 m -> 1 m >= 0.5 kept; 0.2 m < 0.5 demoted either way
-    assert env.levels.tolist() == [0, 1, 0, 0]
-    assert (env.episode_start == 0).all()                                  # later episodes get the whole time
+    assert env.task.levels.tolist() == [0, 1, 0, 0]
+    assert (env.task.episode_start == 0).all()                                  # later episodes get the whole time

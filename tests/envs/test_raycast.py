@@ -22,7 +22,7 @@ def test_heightmap_rays_match_mujoco_rays() -> None:
     ids = torch.arange(24)
     site = env.index.camera_site
     o = env.sim.site_pos()[ids, site]
-    d = torch.einsum("nij,pj->npi", env.sim.site_mat(site)[ids], env._rays)              # [24, P, 3]
+    d = torch.einsum("nij,pj->npi", env.sim.site_mat(site)[ids], env.physics._rays)              # [24, P, 3]
     d_mj = env.sim.cast_rays(ids, o[:, None].expand_as(d), d)
     d_hm = raycast_height_function(o, d, env.terrain_height, max_range=3.0, step=0.05)
     hit_mj = (d_mj >= 0) & (d_mj <= 3.0)

@@ -63,7 +63,7 @@ def pair(cfg: QuadrupedCfg, device: str = "cpu", **kw: object) -> tuple[Quadrupe
     for env in envs:
         env.reset()
     assert isinstance(envs[1].sim, WarpBackend)
-    assert torch.equal(envs[0].physics_params, envs[1].physics_params.cpu())   # drawn on the CPU for both
+    assert torch.equal(envs[0].task.physics_params, envs[1].task.physics_params.cpu())   # drawn on the CPU for both
     return envs
 
 
@@ -83,7 +83,7 @@ def run_side_by_side(envs: tuple[QuadrupedEnv, QuadrupedEnv], *, reset_at: int |
         assert torch.equal(out_c["terminated"], out_w["terminated"]), f"terminations differ at step {k}"
         q_c, q_w = cpu.sim.qpos(), wrp.sim.qpos().cpu()
         dev["proprio"] = max(dev["proprio"], (out_c[layout.PROPRIO] - out_w[layout.PROPRIO]).abs().max().item())
-        dev["q"] = max(dev["q"], (q_c[:, cpu._jq] - q_w[:, wrp._jq]).abs().max().item())
+        dev["q"] = max(dev["q"], (q_c[:, cpu.physics.jq] - q_w[:, wrp.physics.jq]).abs().max().item())
         dev["base"] = max(dev["base"], (q_c[:, :3] - q_w[:, :3]).abs().max().item())
         same = ((cpu.sim.sensordata() > 0) == (wrp.sim.sensordata().cpu() > 0)).all(-1)    # [N] contacts agree
         dr = (out_c["reward"] - out_w["reward"])[:, 0].abs()                               # [N]
@@ -104,7 +104,9 @@ def test_flat_ground_agrees_with_mujoco_for_100_steps() -> None:
 
 def tensors_off(env: QuadrupedEnv) -> list[str]:
     """Names of the env's tensor attributes (and info counters) not on its device."""
-    named = {k: v for k, v in vars(env).items() if torch.is_tensor(v)} | {f"info.{k}": v for k, v in env.info.items()}
+    rooms = {"": env, "physics.": env.physics, "task.": env.task, "observe.": env.observe}
+    named = {f"{p}{k}": v for p, room in rooms.items() for k, v in vars(room).items() if torch.is_tensor(v)}
+    named |= {f"info.{k}": v for k, v in env.task.info.items()}
     return [k for k, v in named.items() if v.device != env.device]
 
 
@@ -163,7 +165,7 @@ def test_nonfinite_world_is_flagged_and_restored_like_mujoco() -> None:
     zero = TensorDict({"action": torch.zeros(4, 12)}, batch_size=[4])
     out_c, out_w = (env._step(zero.clone()) for env in envs)
     assert out_w["terminated"][:, 0].tolist() == out_c["terminated"][:, 0].tolist() == [False, False, True, False]
-    assert envs[1].info["nonfinite_resets"].tolist() == [0.0, 0.0, 1.0, 0.0]
+    assert envs[1].task.info["nonfinite_resets"].tolist() == [0.0, 0.0, 1.0, 0.0]
     assert torch.isfinite(envs[1].sim.qpos()).all() and torch.isfinite(envs[1].sim.qvel()).all()
     for key, val in out_w.items(True, True):
         if val.is_floating_point():
@@ -181,19 +183,19 @@ def test_reset_and_set_physics_of_one_world_leave_the_others_bitwise_unchanged()
 
     def twin() -> WarpBackend:
         sim = WarpBackend(env.model, env.index, 4, cfg.physics.substeps, cfg.robot.kp, cfg.robot.kd)
-        sim.set_physics(ids, env.physics_params)
+        sim.set_physics(ids, env.task.physics_params)
         sim.reset(ids, env.sim.qpos(), env.sim.qvel())
-        c, h, _ = select_boxes(env._boxes, env.sim.qpos()[:, :2], cfg.box_slots.window, cfg.box_slots.slots)
+        c, h, _ = select_boxes(env.physics.boxes, env.sim.qpos()[:, :2], cfg.box_slots.window, cfg.box_slots.slots)
         sim.set_boxes(ids, c, h)
         return sim
 
     a, b = twin(), twin()
     gen = torch.Generator().manual_seed(0)
     for k in range(30):
-        targets = env._q0 + 0.025 * torch.randn(4, 12, generator=gen)
+        targets = env.physics.q0 + 0.025 * torch.randn(4, 12, generator=gen)
         if k == 10:
             one = torch.tensor([1])
-            b.set_physics(one, env.physics_params[1:2] * 1.05)
+            b.set_physics(one, env.task.physics_params[1:2] * 1.05)
             b.reset(one, b.qpos()[1:2], b.qvel()[1:2])
         q_a, _, _ = a.step(targets)
         q_b, _, _ = b.step(targets)

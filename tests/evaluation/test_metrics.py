@@ -90,7 +90,7 @@ def test_calf_collisions_counted_on_a_planted_contact() -> None:
         if steps["t"] == 10:                             # robot 0 is put down on its knees: 4 calves touch
             qpos = base.sim.qpos().clone()
             qpos[0, 2] = base.terrain_height(qpos[0:1, :2])[0] + 0.06
-            qpos[0, base._jq] = torch.tensor([0.0, 1.2, -2.7] * 4)
+            qpos[0, base.physics.jq] = torch.tensor([0.0, 1.2, -2.7] * 4)
             base.teleport(torch.tensor([0]), qpos[0:1])
         return zero_policy(td)
 
@@ -116,12 +116,12 @@ def test_scenarios_run_under_nominal_or_randomized_physics_as_asked() -> None:
     nominal = scenario_env(CFG, sc, num_robots=4, seed=0, physics="nominal").base_env
     nominal.reset()
     assert not nominal.cfg.randomization.enabled
-    assert torch.equal(nominal.physics_params.cpu(), nominal_physics(4))
+    assert torch.equal(nominal.task.physics_params.cpu(), nominal_physics(4))
     randomized = scenario_env(CFG, sc, num_robots=4, seed=0, physics="randomized").base_env
     randomized.reset()
     assert randomized.cfg.randomization.enabled and randomized.cfg.randomization.push_vel == 0.0    # no pushes
-    assert not torch.equal(randomized.physics_params.cpu(), nominal_physics(4))
+    assert not torch.equal(randomized.task.physics_params.cpu(), nominal_physics(4))
     lo, hi = CFG.env.randomization.friction
-    assert ((lo <= randomized.physics_params[:, -1]) & (randomized.physics_params[:, -1] <= hi)).all()
+    assert ((lo <= randomized.task.physics_params[:, -1]) & (randomized.task.physics_params[:, -1] <= hi)).all()
     with pytest.raises(ValueError, match="physics must be one of"):
         scenario_env(CFG, sc, num_robots=4, seed=0, physics="ideal")

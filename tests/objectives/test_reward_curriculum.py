@@ -5,15 +5,22 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from dwqpp.envs.rewards import RewardCfg
 from dwqpp.objectives.reward_curriculum import (
+    STYLE_TERMS,
     RewardCurriculum,
     RewardCurriculumCfg,
     annealed_weights,
 )
 
 
+def paper() -> RewardCurriculum:
+    """The curriculum over the env's default reward weights, as the trainer builds it."""
+    return RewardCurriculum(RewardCurriculumCfg(), {n: getattr(RewardCfg(), n) for n in STYLE_TERMS})
+
+
 def test_default_initial_weights_are_the_paper_table() -> None:
-    w = RewardCurriculum().weights()
+    w = paper().weights()
     assert w == {
         "style_joint_torque": -5e-6,
         "style_joint_vel": -6e-6,
@@ -24,7 +31,7 @@ def test_default_initial_weights_are_the_paper_table() -> None:
 
 
 def test_step_hand_computed() -> None:
-    cur = RewardCurriculum()
+    cur = paper()
     w1 = cur.step()
     # w_1 = 0.998 * -5e-6 = -4.99e-6
     assert w1["style_joint_torque"] == pytest.approx(-4.99e-6, rel=1e-12)
@@ -46,10 +53,10 @@ def test_closed_form_agrees_with_the_recursion(i: int, decay: float) -> None:
 
 
 def test_state_dict_resume_continues_exactly() -> None:
-    cur = RewardCurriculum()
+    cur = paper()
     for _ in range(7):
         cur.step()
-    resumed = RewardCurriculum()
+    resumed = paper()
     resumed.load_state_dict(cur.state_dict())
     assert resumed.iteration.item() == 7 and resumed.weights() == cur.weights()
     assert resumed.step() == cur.step()
@@ -59,6 +66,10 @@ def test_cfg_validation() -> None:
     with pytest.raises(ValueError, match="decay"):
         RewardCurriculumCfg(decay=1.5)
     with pytest.raises(ValueError, match="duplicate"):
-        RewardCurriculumCfg(initial_weights=(("a", -1.0), ("a", -2.0)))
-    custom = RewardCurriculum(RewardCurriculumCfg(decay=0.5, initial_weights=(("style_x", -1.0),)))
+        RewardCurriculumCfg(terms=("a", "a"))
+    with pytest.raises(ValueError, match="no initial weight for term 'style_y'"):
+        RewardCurriculum(RewardCurriculumCfg(terms=("style_y",)), {"style_x": -1.0})
+    with pytest.raises(ValueError, match="must be finite"):
+        RewardCurriculum(RewardCurriculumCfg(terms=("style_x",)), {"style_x": float("nan")})
+    custom = RewardCurriculum(RewardCurriculumCfg(decay=0.5, terms=("style_x",)), {"style_x": -1.0})
     assert custom.step() == {"style_x": -0.5}

@@ -43,7 +43,7 @@ def test_branch_keeps_or_reseeds_the_generators(tmp_path) -> None:
     assert reseeded.iteration == 11
     assert torch.equal(reseeded.shuffle.get_state(), fresh.shuffle.get_state())
     assert not torch.equal(reseeded.shuffle.get_state(), saved)
-    assert torch.equal(reseeded.base_env._gen.get_state(), fresh.base_env._gen.get_state())
+    assert torch.equal(reseeded.base_env.generator.get_state(), fresh.base_env.generator.get_state())
     weights, run = reseeded.loss.state_dict(), trainer.loss.state_dict()
     assert all(torch.equal(weights[k], run[k]) for k in run)                           # the weights are the run's
 

@@ -8,9 +8,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from dwqpp.training.checkpoint import CheckpointError, read_policy, save_checkpoint
+from dwqpp.training.checkpoint import FORMAT_VERSION, CheckpointError, read_policy, read_state, save_checkpoint
 from dwqpp.training.config import PRESETS, TrainCfg, smoke_preset
-from dwqpp.training.config_io import config_from_dict, config_to_dict
+from dwqpp.training.config_io import config_from_dict, config_to_dict, upgrade_config
 from dwqpp.training.convert import convert_checkpoint, main
 from dwqpp.training.trainer import Trainer
 
@@ -59,9 +59,31 @@ def test_format1_is_refused_with_the_command_and_converts_in_place(tmp_path: Pat
     main([str(path)])
     assert path.with_suffix(".format1.pt").is_file()
     state = torch.load(path, weights_only=True)                 # plain data now
-    assert state["format"] == 2 and "config_obj" not in state
+    assert state["format"] == FORMAT_VERSION and "config_obj" not in state
     model, cfg, _ = read_policy(path)
     assert cfg.context.velocity_input == "z"                    # the behaviour it was trained with
     assert all(torch.equal(model[k], v) for k, v in trainer.loss.state_dict().items())
     with pytest.raises(CheckpointError, match="not a format-1 checkpoint"):
         convert_checkpoint(path)
+
+
+def test_format2_config_reads_with_the_curriculum_weights_moved_to_the_env(tmp_path: Path) -> None:
+    data = config_to_dict(TrainCfg())
+    rc = data["reward_curriculum"]
+    del rc["terms"]                                              # format 2: (term, w_0) pairs in the curriculum
+    rc["initial_weights"] = [["style_joint_torque", -1e-5], ["style_smoothness", -2e-5]]
+    cfg = config_from_dict(upgrade_config(data, 2))
+    assert cfg.reward_curriculum.terms == ("style_joint_torque", "style_smoothness")
+    assert cfg.env.rewards.style_joint_torque == -1e-5 and cfg.env.rewards.style_smoothness == -2e-5
+    assert cfg.style_weights() == {"style_joint_torque": -1e-5, "style_smoothness": -2e-5}
+    path = tmp_path / "format2.pt"
+    torch.save({"format": 2, "model": {}, "config": data}, path)
+    state = read_state(path)
+    assert state["format"] == FORMAT_VERSION and state["config"]["env"]["rewards"]["style_smoothness"] == -2e-5
+
+
+def test_curriculum_terms_must_be_reward_terms() -> None:
+    from dwqpp.objectives.reward_curriculum import RewardCurriculumCfg
+
+    with pytest.raises(ValueError, match=r"reward_curriculum.terms: 'style_x' is not a reward term of env.rewards"):
+        TrainCfg(reward_curriculum=RewardCurriculumCfg(terms=("style_x",)))

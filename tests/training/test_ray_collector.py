@@ -56,7 +56,7 @@ def test_two_ray_workers_match_two_local_collectors(ray_runtime: None) -> None:
     learner = make_agent(cfg, seed=cfg.seed).rollout_policy
     w1 = TensorDict.from_module(learner).data.clone()
     w2 = perturbed(w1, seed=1)
-    r1 = RewardCurriculum(cfg.reward_curriculum).weights()
+    r1 = RewardCurriculum(cfg.reward_curriculum, cfg.style_weights()).weights()
     r2 = {k: 3.0 * v + 0.1 for k, v in r1.items()}
 
     col = make_collector(cfg, None, learner, reward_weights=r1)         # syncs w1 and r1 before the first batch
