@@ -1,4 +1,6 @@
-"""Checkpoints: written atomically (temp file + ``os.replace``), refused when anything is non-finite."""
+"""Checkpoint files: written atomically (temp file + ``os.replace``), refused when a weight is non-finite, read
+with ``weights_only=True`` and one-line errors that name the file. What they hold is ``Trainer.state_dict()``
+(training/state.py)."""
 
 from __future__ import annotations
 
@@ -10,11 +12,10 @@ from typing import TYPE_CHECKING
 
 import torch
 
-from dwqpp.training.config_io import config_from_dict, config_to_dict, upgrade_config
+from dwqpp.training.config_io import config_from_dict, upgrade_config
 
 if TYPE_CHECKING:
     from dwqpp.training.config import TrainCfg
-    from dwqpp.training.trainer import Trainer
 
 # 3: the style reward weights in env.rewards only; 2: the config as plain data (config_io), loadable with
 # weights_only=True, read and upgraded to 3 at load (config_io.upgrade_config); 1: the config pickled (convert.py)
@@ -123,37 +124,13 @@ def resume_source(cfg: TrainCfg) -> tuple[Path, dict] | None:
     return path, state
 
 
-def _generators(trainer: Trainer) -> dict[str, torch.Generator]:
-    gens = {"shuffle": trainer.shuffle, "noise": trainer.agent.noise.generator, "env": trainer.base_env.generator}
-    for i, t in enumerate(trainer.env.transform):
-        g = getattr(t, "generator", None)
-        if isinstance(g, torch.Generator):
-            gens[f"transform{i}"] = g
-    return gens
-
-
-def save_checkpoint(path: Path, trainer: Trainer) -> None:
-    """Write the run's state to ``path``; raise (keeping the previous file) if a parameter is non-finite."""
-    model = trainer.loss.state_dict()
-    ema = trainer.average.state_dict() if trainer.average is not None else None
-    bad = [k for v_ in (model, ema or {}) for k, v in v_.items()
+def save_checkpoint(path: Path, state: dict) -> None:
+    """Write a run's state (``Trainer.state_dict()``) to ``path`` atomically, keeping the file it replaces as
+    ``checkpoint.prev.pt``; raise (writing nothing) if a weight is non-finite."""
+    bad = [k for part in ("model", "model_ema") for k, v in state.get(part, {}).items()
            if torch.is_tensor(v) and v.is_floating_point() and not torch.isfinite(v).all()]
     if bad:
         raise RuntimeError(f"refusing to checkpoint non-finite tensors: {bad[:5]}")
-    state = {
-        "format": FORMAT_VERSION,
-        "iteration": trainer.iteration,
-        "frames": trainer.frames,
-        "wall_s": trainer.wall,
-        "lr": trainer.lr,
-        "model": model,
-        **({"model_ema": ema, "ema_decay": trainer.average.decay} if ema is not None else {}),
-        "optimizer": trainer.optim.state_dict(),
-        "reward_curriculum": trainer.curriculum.state_dict(),
-        "terrain_levels": trainer.base_env.task.levels.clone(),
-        "generators": {k: g.get_state() for k, g in _generators(trainer).items()},
-        "config": config_to_dict(trainer.cfg),           # plain data, rebuilt and validated by config_from_dict
-    }
     save_state(state, path, keep_previous=True)
 
 
@@ -174,72 +151,6 @@ def save_state(state: dict, path: Path, *, keep_previous: bool = False) -> None:
 def previous_checkpoint(path: Path) -> Path:
     """Where :func:`save_checkpoint` keeps the checkpoint it replaced: ``checkpoint.pt`` -> ``checkpoint.prev.pt``."""
     return path.with_suffix(".prev" + path.suffix)
-
-
-def load_checkpoint(path: Path, trainer: Trainer, state: dict | None = None) -> None:
-    """Restore what :func:`save_checkpoint` wrote into a freshly built trainer of the same config.
-
-    ``state``: the file's content where the caller has read it already (:func:`resume_source`).
-    """
-    state = read_state(path) if state is None else state
-    configured = {k: v.clone() for k, v in trainer.loss.state_dict().items() if k in CONFIG_BUFFERS}
-    trainer.loss.load_state_dict(state["model"])
-    _keep_configured_coefficients(trainer, configured, state["model"], path)
-    if trainer.average is not None:      # an average turned on at this resume starts at the checkpoint's weights
-        trainer.average.load_state_dict(state.get("model_ema", state["model"]))
-    elif "model_ema" in state:
-        warnings.warn(f"{path} holds a weight average (ppo.ema_decay = {state.get('ema_decay')}) but this run has "
-                      "ppo.ema_decay = 0: the average is dropped and later checkpoints hold the PPO iterate only",
-                      stacklevel=2)
-    trainer.optim.load_state_dict(state["optimizer"])
-    trainer.lr = state["lr"]             # the step size where the run left it (the KL-adaptive schedule moves it)
-    saved_lr = state.get("config", {}).get("ppo", {}).get("lr")
-    if saved_lr is not None and saved_lr != trainer.cfg.ppo.lr:       # ppo.lr changed on the resuming command line
-        warnings.warn(f"ppo.lr is {trainer.cfg.ppo.lr} here and was {saved_lr} in {path}: the step size restarts at "
-                      f"{trainer.cfg.ppo.lr} (it was {state['lr']} at the checkpoint)", stacklevel=2)
-        trainer.lr = trainer.cfg.ppo.lr
-    for group in trainer.optim.param_groups:
-        group["lr"] = trainer.lr
-    trainer.curriculum.load_state_dict(state["reward_curriculum"])
-    levels = state["terrain_levels"]
-    if levels.shape == trainer.base_env.task.levels.shape:
-        trainer.base_env.task.levels.copy_(levels)
-    # The running episode return and length are not restored: the resumed env starts every robot's episode afresh,
-    # and counting on from the saved ones gave episodes of up to 1,300 steps (the limit is 1,000) right after each
-    # restart, in the logged lengths and in the returns AdaBoot reads (Eq. 7). Older checkpoints still hold them.
-    gens = _generators(trainer)
-    if not state["generators"]:     # a reseeded branch (dwqpp.training.branch --reseed)
-        warnings.warn(f"{path}: no generator states saved (a reseeded branch); the random draws start from seed "
-                      f"{trainer.cfg.seed}", stacklevel=2)
-    for k, s in state["generators"].items():
-        if k in gens:
-            try:
-                gens[k].set_state(s)
-            except RuntimeError:     # saved by a run on another device (CPU and CUDA generator states differ)
-                warnings.warn(f"{path}: generator {k!r} was saved on another device; it starts from its seed",
-                              stacklevel=2)
-    trainer.iteration = state["iteration"]
-    trainer.frames = state["frames"]
-    trainer.wall = state["wall_s"]
-
-
-# TorchRL's ClipPPOLoss keeps its coefficients as buffers, so they are in the state dict: loaded as they are, a
-# checkpoint's values would silently override the resuming command line (a resume with --loss.ppo.entropy-coeff 0
-# once trained with the checkpoint's 0.01 unnoticed). They are configuration, not state: the config's values are kept.
-CONFIG_BUFFERS = ("ppo.entropy_coeff", "ppo.critic_coeff", "ppo.clip_epsilon", "ppo.clip_value")
-
-
-def _keep_configured_coefficients(trainer: Trainer, configured: dict[str, torch.Tensor], saved: dict,
-                                  path: Path) -> None:
-    """Put the config's loss coefficients back after loading a checkpoint; warn where the checkpoint's differ."""
-    own = trainer.loss.state_dict(keep_vars=True)
-    for key, value in configured.items():
-        old = saved.get(key)
-        if old is not None and not torch.equal(old.to(value.device), value):
-            warnings.warn(f"loss.{key} is {value.item():g} here and was {old.item():g} in {path}: this run uses "
-                          f"{value.item():g}", stacklevel=3)
-        with torch.no_grad():
-            own[key].copy_(value)
 
 
 WEIGHTS = ("auto", "raw", "ema")

@@ -1,4 +1,5 @@
-"""A run's TorchRL loggers (CSV scalars under ``log/``, TensorBoard events under ``tb/``), continued without duplicates.
+"""A run's ``metrics.csv`` and TorchRL loggers (CSV scalars under ``log/``, TensorBoard events under ``tb/``),
+continued without duplicates.
 
 A run killed after its last checkpoint has logged iterations that its resumed run logs again. The CSV scalar files
 drop their rows past the checkpoint's iteration; TensorBoard is told to purge the events from the next iteration on
@@ -7,6 +8,7 @@ drop their rows past the checkpoint's iteration; TensorBoard is told to purge th
 
 from __future__ import annotations
 
+import csv
 import os
 from pathlib import Path
 
@@ -45,3 +47,28 @@ def run_loggers(out: Path, iteration: int) -> list[Logger]:
         truncate_scalar_csv(path, iteration)
     return [CSVLogger("log", log_dir=str(out)),
             _PurgingTensorboardLogger("tb", log_dir=str(out), purge_step=iteration + 1 if iteration > 0 else None)]
+
+
+def continue_metrics_csv(path: Path, fields: tuple[str, ...], iteration: int) -> tuple[str, ...]:
+    """Make a resumed run's ``metrics.csv`` continue its checkpoint at ``iteration``; returns the columns to write.
+
+    Rows past ``iteration`` (a killed run wrote them after its last checkpoint; the resumed run writes them again)
+    are dropped, and a file with other columns (an older version) is rewritten with ``fields`` plus its own extra
+    columns (old rows: nan). A missing file is left alone.
+    """
+    if not path.exists():
+        return fields
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        old, rows = tuple(reader.fieldnames or ()), list(reader)
+    kept = [r for r in rows if not r.get("iteration", "").isdigit() or int(r["iteration"]) <= iteration]
+    if old == fields and len(kept) == len(rows):
+        return fields
+    fields = fields + tuple(k for k in old if k not in fields)
+    tmp = path.with_suffix(".csv.tmp")
+    with tmp.open("w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerows({k: r.get(k, "nan") for k in fields} for r in kept)
+    tmp.replace(path)
+    return fields

@@ -30,11 +30,13 @@ from dwqpp.objectives.fused_loss import FusedDreamWaQppLoss
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
 from dwqpp.training.averaging import WeightAverage
 from dwqpp.training.build import make_agent, make_env
-from dwqpp.training.checkpoint import load_checkpoint, resume_source, save_checkpoint
+from dwqpp.training.checkpoint import resume_source, save_checkpoint
 from dwqpp.training.collect import make_collector, sync_collector
 from dwqpp.training.config import TrainCfg
 from dwqpp.training.curve import plot_learning_curve
-from dwqpp.training.logs import run_loggers
+from dwqpp.training.logs import continue_metrics_csv, run_loggers
+from dwqpp.training.state import TrainerState
+from dwqpp.training.step_undo import StepUndo, policy_kl
 
 METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_return", "episode_length",
            "track_err_xy", "terrain_level", "falls", "nonfinite_resets", "lr", "beta_p", "beta_e", "p_boot",
@@ -44,7 +46,7 @@ METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_r
            "action_clipped", "action_std")
 
 
-class Trainer:
+class Trainer(TrainerState):
     """Owns the env, the agent, the optimizer and the schedules of one run."""
 
     def __init__(self, cfg: TrainCfg) -> None:
@@ -61,7 +63,7 @@ class Trainer:
         self.gae = GAE(gamma=cfg.ppo.gamma, lmbda=cfg.ppo.lmbda, value_network=self.agent.critic, average_gae=False)
         self.params = [p for p in self.loss.parameters() if p.requires_grad]
         self.optim = torch.optim.Adam(self.params, lr=cfg.ppo.lr)
-        self._undo = _StepUndo(self.params, self.optim)                     # trust-region guard (ppo.max_kl)
+        self._undo = StepUndo(self.params, self.optim)                     # trust-region guard (ppo.max_kl)
         self.lr = cfg.ppo.lr
         self.average = WeightAverage(self.loss, cfg.ppo.ema_decay) if cfg.ppo.ema_decay > 0 else None
         self.curriculum = RewardCurriculum(cfg.reward_curriculum, cfg.style_weights())
@@ -72,15 +74,11 @@ class Trainer:
         self.running_return = torch.zeros(cfg.env.num_envs)
         self.running_length = torch.zeros(cfg.env.num_envs)
         if source is not None:
-            load_checkpoint(source[0], self, source[1])
+            self.load_state_dict(source[1], str(source[0]))
         self.base_env.set_reward_weights(self.curriculum.weights())
         self._fields = METRICS + tuple(f"rew_{n}" for n in self.base_env.reward_term_names)   # metrics.csv columns
-        self._upgrade_metrics_csv()
+        self._fields = continue_metrics_csv(self.out / "metrics.csv", self._fields, self.iteration)
         self._loggers = run_loggers(self.out, self.iteration)          # no duplicate steps after a resume
-
-    @property
-    def base_env(self):
-        return self.env.base_env
 
     # ------------------------------------------------------------------------------------------------ loop
     def run(self, on_iteration: Callable[[dict[str, float]], None] | None = None) -> list[dict[str, float]]:
@@ -120,7 +118,7 @@ class Trainer:
                 keep = (cfg.keep_every > 0 and self.iteration % cfg.keep_every == 0) or (
                     cfg.keep_at_end and (done or out_of_time))
                 if done or out_of_time or keep or self.iteration % cfg.checkpoint_every == 0:
-                    save_checkpoint(self.out / "checkpoint.pt", self)
+                    save_checkpoint(self.out / "checkpoint.pt", self.state_dict())
                 if keep:
                     shutil.copyfile(self.out / "checkpoint.pt", self.out / f"checkpoint_it{self.iteration:05d}.pt")
                 if done or out_of_time:
@@ -168,7 +166,7 @@ class Trainer:
                 if not finite:
                     skipped += 1
                     continue
-                kl = _policy_kl(parts)                                        # rollout policy vs the policy now
+                kl = policy_kl(parts)                                        # rollout policy vs the policy now
                 kl_max = max(kl_max, kl)
                 if undo is not None and kl > ppo.max_kl:                      # the last step left the trust region:
                     if stepped:                                               # take it back, stop this iteration
@@ -190,7 +188,7 @@ class Trainer:
                 break
         if undo is not None and stepped and not kl_stop:                      # the final step is checked too
             with torch.no_grad():
-                kl = _policy_kl([(1.0, loss_on(perm[:ppo.chunk]))])
+                kl = policy_kl([(1.0, loss_on(perm[:ppo.chunk]))])
             kl_max = max(kl_max, kl)
             if kl > ppo.max_kl:
                 undo.restore()
@@ -254,28 +252,6 @@ class Trainer:
         }
 
     # ------------------------------------------------------------------------------------------------ logging
-    def _upgrade_metrics_csv(self) -> None:
-        """Make a resumed run's metrics.csv continue the checkpoint: rows past its iteration (a killed run wrote them
-        after its last checkpoint; the resumed run writes them again) are dropped, and a file with other columns
-        (older version) is rewritten with the new ones (old rows: nan). A fresh run in the folder starts it over."""
-        path = self.out / "metrics.csv"
-        if not path.exists():
-            return
-        with path.open(newline="") as f:
-            reader = csv.DictReader(f)
-            old, rows = tuple(reader.fieldnames or ()), list(reader)
-        kept = [r for r in rows if not r.get("iteration", "").isdigit() or int(r["iteration"]) <= self.iteration]
-        if old == self._fields and len(kept) == len(rows):
-            return
-        rows = kept
-        self._fields = self._fields + tuple(k for k in old if k not in self._fields)
-        tmp = path.with_suffix(".csv.tmp")
-        with tmp.open("w", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=self._fields)
-            w.writeheader()
-            w.writerows({k: r.get(k, "nan") for k in self._fields} for r in rows)
-        tmp.replace(path)
-
     def _log(self, row: dict[str, float]) -> None:
         path = self.out / "metrics.csv"
         new = not path.exists()
@@ -288,49 +264,6 @@ class Trainer:
             for k, v in row.items():
                 if isinstance(v, float | int) and math.isfinite(float(v)):
                     logger.log_scalar(k, float(v), step=self.iteration)
-
-
-def _policy_kl(parts: list[tuple[float, Mapping[str, torch.Tensor]]]) -> float:
-    """Weighted mean over the chunks of a minibatch of the policy KL (exact Gaussian, else ClipPPOLoss' estimate)."""
-    return sum(w * float(o.get("kl_gauss", o.get("kl_approx", torch.tensor(0.0)))) for w, o in parts)
-
-
-class _StepUndo:
-    """The parameters and the optimizer's state as they were before the last step, to take that step back.
-
-    ``save`` copies into buffers kept between calls (CPU preset: 273k parameters, 3.3 MB with Adam's moments,
-    0.6 ms), ``restore`` copies them back. The trust-region guard of :meth:`Trainer._update` (``ppo.max_kl``) uses
-    it: a fixed-lr PPO run diverged in two iterations (approximate KL 0.6 -> 817 -> 5.6e7, action-rate cost -8.7e5
-    per step), and an undone step never reaches a rollout.
-    """
-
-    def __init__(self, params: list[torch.nn.Parameter], optim: torch.optim.Optimizer) -> None:
-        self.params, self.optim = params, optim
-        self._buf: list[torch.Tensor] | None = None
-        self._had_state = False
-
-    def _tensors(self) -> list[torch.Tensor]:
-        out = [p.detach() for p in self.params]
-        for p in self.params:
-            out += [v for _, v in sorted(self.optim.state.get(p, {}).items()) if torch.is_tensor(v)]
-        return out
-
-    def save(self) -> None:
-        tensors = self._tensors()
-        self._had_state = len(tensors) > len(self.params)
-        if self._buf is None or len(self._buf) != len(tensors):
-            self._buf = [t.clone() for t in tensors]
-        else:
-            torch._foreach_copy_(self._buf, tensors)
-
-    def restore(self) -> None:
-        if self._buf is None:
-            raise RuntimeError("_StepUndo.restore() before save()")
-        if not self._had_state:                     # the undone step was the optimizer's first: it had no state
-            torch._foreach_copy_([p.detach() for p in self.params], self._buf[:len(self.params)])
-            self.optim.state.clear()
-            return
-        torch._foreach_copy_(self._tensors(), self._buf)
 
 
 def summary(trainer: Trainer, rows: list[dict[str, float]]) -> str:

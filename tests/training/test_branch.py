@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from dwqpp.training.branch import branch_checkpoint, main
-from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
+from dwqpp.training.checkpoint import read_state, save_checkpoint
 from dwqpp.training.config import smoke_preset
 from dwqpp.training.trainer import Trainer
 
@@ -25,20 +25,20 @@ def test_branch_keeps_or_reseeds_the_generators(tmp_path) -> None:
     trainer.iteration = 11
     src = tmp_path / "src" / "checkpoint.pt"
     src.parent.mkdir()
-    save_checkpoint(src, trainer)
+    save_checkpoint(src, trainer.state_dict())
     (src.parent / "metrics.csv").write_text("iteration,frames\n11,88\n12,96\n")
     saved = trainer.shuffle.get_state()
 
     branch_checkpoint(src, tmp_path / "copy")
     copy = Trainer(_cfg(tmp_path, 1))
-    load_checkpoint(tmp_path / "copy" / "checkpoint.pt", copy)
+    copy.load_state_dict(read_state(tmp_path / "copy" / "checkpoint.pt"))
     assert copy.iteration == 11 and torch.equal(copy.shuffle.get_state(), saved)     # --seed 1 is not used
     assert (tmp_path / "copy" / "metrics.csv").read_text() == (src.parent / "metrics.csv").read_text()
 
     main([str(src), str(tmp_path / "reseeded"), "--reseed"])
     reseeded = Trainer(_cfg(tmp_path, 1))
     with pytest.warns(UserWarning, match="random draws start from seed 1"):
-        load_checkpoint(tmp_path / "reseeded" / "checkpoint.pt", reseeded)
+        reseeded.load_state_dict(read_state(tmp_path / "reseeded" / "checkpoint.pt"))
     fresh = Trainer(_cfg(tmp_path, 1))
     assert reseeded.iteration == 11
     assert torch.equal(reseeded.shuffle.get_state(), fresh.shuffle.get_state())
@@ -51,7 +51,7 @@ def test_branch_keeps_or_reseeds_the_generators(tmp_path) -> None:
 def test_branch_refuses_to_overwrite_and_non_checkpoints(tmp_path) -> None:
     trainer = Trainer(_cfg(tmp_path, 0))
     src = tmp_path / "checkpoint.pt"
-    save_checkpoint(src, trainer)
+    save_checkpoint(src, trainer.state_dict())
     branch_checkpoint(src, tmp_path / "b")
     with pytest.raises(FileExistsError, match="out_dir"):
         branch_checkpoint(src, tmp_path / "b")

@@ -37,33 +37,28 @@ def test_old_box_window_is_replaced_and_a_chosen_one_kept() -> None:
 def test_resumed_metrics_csv_gets_the_new_columns(tmp_path) -> None:
     """A metrics.csv written by an older version is rewritten with the current columns (old rows: nan) on resume."""
     import csv
-    from types import SimpleNamespace
 
-    from dwqpp.training.trainer import Trainer
+    from dwqpp.training.logs import continue_metrics_csv
 
     path = tmp_path / "metrics.csv"
     path.write_text("iteration,frames,gone\n1,10,x\n2,20,y\n")
-    fake = SimpleNamespace(out=tmp_path, _fields=("iteration", "frames", "rew_new"), iteration=2)
-    Trainer._upgrade_metrics_csv(fake)
+    fields = continue_metrics_csv(path, ("iteration", "frames", "rew_new"), 2)
     rows = list(csv.DictReader(path.open()))
-    assert fake._fields == ("iteration", "frames", "rew_new", "gone")
+    assert fields == ("iteration", "frames", "rew_new", "gone")
     assert [r["iteration"] for r in rows] == ["1", "2"] and rows[1]["rew_new"] == "nan" and rows[1]["gone"] == "y"
 
 
 def test_resume_drops_the_rows_written_after_the_checkpoint(tmp_path) -> None:
     """A run killed after its checkpoint at iteration 2 logged 3 and 4; resuming from 2 must not repeat them."""
     import csv
-    from types import SimpleNamespace
 
-    from dwqpp.training.trainer import Trainer
+    from dwqpp.training.logs import continue_metrics_csv
 
     path = tmp_path / "metrics.csv"
     path.write_text("iteration,frames\n1,10\n2,20\n3,30\n4,40\n")
-    fake = SimpleNamespace(out=tmp_path, _fields=("iteration", "frames"), iteration=2)
-    Trainer._upgrade_metrics_csv(fake)
+    continue_metrics_csv(path, ("iteration", "frames"), 2)
     assert [r["iteration"] for r in csv.DictReader(path.open())] == ["1", "2"]
-    fake.iteration = 4
-    Trainer._upgrade_metrics_csv(fake)                       # nothing past the checkpoint: the file is left alone
+    continue_metrics_csv(path, ("iteration", "frames"), 4)   # nothing past the checkpoint: the file is left alone
     assert [r["iteration"] for r in csv.DictReader(path.open())] == ["1", "2"]
 
 
@@ -73,7 +68,7 @@ def test_resume_starts_the_episode_statistics_afresh(tmp_path) -> None:
 
     import torch
 
-    from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
+    from dwqpp.training.checkpoint import read_state, save_checkpoint
     from dwqpp.training.config import smoke_preset
     from dwqpp.training.trainer import Trainer
 
@@ -84,9 +79,9 @@ def test_resume_starts_the_episode_statistics_afresh(tmp_path) -> None:
     trainer.running_length.fill_(900.0)                       # robots 900 steps into episodes that the resume ends
     trainer.running_return.fill_(3.0)
     trainer.iteration = 7
-    save_checkpoint(tmp_path / "checkpoint.pt", trainer)
+    save_checkpoint(tmp_path / "checkpoint.pt", trainer.state_dict())
     resumed = Trainer(cfg)
-    load_checkpoint(tmp_path / "checkpoint.pt", resumed)
+    resumed.load_state_dict(read_state(tmp_path / "checkpoint.pt"), str(tmp_path / "checkpoint.pt"))
     assert resumed.iteration == 7
     assert torch.equal(resumed.running_length, torch.zeros(8)) and torch.equal(resumed.running_return, torch.zeros(8))
 
@@ -97,7 +92,7 @@ def test_resume_keeps_the_saved_step_size_unless_lr_was_changed(tmp_path) -> Non
 
     import pytest
 
-    from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
+    from dwqpp.training.checkpoint import read_state, save_checkpoint
     from dwqpp.training.config import smoke_preset
     from dwqpp.training.trainer import Trainer
 
@@ -106,13 +101,13 @@ def test_resume_keeps_the_saved_step_size_unless_lr_was_changed(tmp_path) -> Non
                               out_dir=str(tmp_path / "run"))
     trainer = Trainer(cfg)
     trainer.lr = 4e-4                                          # as if the KL-adaptive schedule had moved it
-    save_checkpoint(tmp_path / "checkpoint.pt", trainer)
+    save_checkpoint(tmp_path / "checkpoint.pt", trainer.state_dict())
     same = Trainer(cfg)
-    load_checkpoint(tmp_path / "checkpoint.pt", same)
+    same.load_state_dict(read_state(tmp_path / "checkpoint.pt"), str(tmp_path / "checkpoint.pt"))
     assert same.lr == 4e-4 and all(g["lr"] == 4e-4 for g in same.optim.param_groups)
     changed = Trainer(dataclasses.replace(cfg, ppo=dataclasses.replace(cfg.ppo, lr=3e-4)))
     with pytest.warns(UserWarning, match="step size restarts at 0.0003"):
-        load_checkpoint(tmp_path / "checkpoint.pt", changed)
+        changed.load_state_dict(read_state(tmp_path / "checkpoint.pt"), str(tmp_path / "checkpoint.pt"))
     assert changed.lr == 3e-4 and all(g["lr"] == 3e-4 for g in changed.optim.param_groups)
 
 
@@ -136,23 +131,23 @@ def test_resume_uses_the_configured_loss_coefficients(tmp_path) -> None:
 
     import pytest
 
-    from dwqpp.training.checkpoint import load_checkpoint, save_checkpoint
+    from dwqpp.training.checkpoint import read_state, save_checkpoint
     from dwqpp.training.config import smoke_preset
     from dwqpp.training.trainer import Trainer
 
     base = smoke_preset()
     cfg = dataclasses.replace(base, env=dataclasses.replace(base.env, num_envs=8, nthread=1), torch_threads=1,
                               out_dir=str(tmp_path / "run"))
-    save_checkpoint(tmp_path / "checkpoint.pt", Trainer(cfg))
+    save_checkpoint(tmp_path / "checkpoint.pt", Trainer(cfg).state_dict())
     ppo = dataclasses.replace(cfg.loss.ppo, entropy_coeff=0.0, clip_epsilon=0.1)
     changed = Trainer(dataclasses.replace(cfg, loss=dataclasses.replace(cfg.loss, ppo=ppo)))
     with pytest.warns(UserWarning, match=r"loss.ppo.entropy_coeff is 0 here and was 0.01"):
-        load_checkpoint(tmp_path / "checkpoint.pt", changed)
+        changed.load_state_dict(read_state(tmp_path / "checkpoint.pt"), str(tmp_path / "checkpoint.pt"))
     assert float(changed.loss.ppo.entropy_coeff) == 0.0
     assert float(changed.loss.ppo.clip_epsilon) == pytest.approx(0.1)
     assert float(changed.loss.ppo.clip_value) == pytest.approx(0.1)        # clip_value=True: the ratio's epsilon
     same = Trainer(cfg)
     with warnings.catch_warnings():
         warnings.simplefilter("error")                                     # nothing changed: nothing to say
-        load_checkpoint(tmp_path / "checkpoint.pt", same)
+        same.load_state_dict(read_state(tmp_path / "checkpoint.pt"), str(tmp_path / "checkpoint.pt"))
     assert float(same.loss.ppo.entropy_coeff) == pytest.approx(cfg.loss.ppo.entropy_coeff)

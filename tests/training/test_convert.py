@@ -42,7 +42,7 @@ def _format1(tmp_path: Path) -> tuple[Path, Trainer]:
                               out_dir=str(tmp_path / "run"))
     trainer = Trainer(cfg)
     path = tmp_path / "run" / "checkpoint.pt"
-    save_checkpoint(path, trainer)
+    save_checkpoint(path, trainer.state_dict())
     state = torch.load(path, weights_only=True)
     old_cfg = dataclasses.replace(cfg, context=dataclasses.replace(cfg.context))
     object.__delattr__(old_cfg.context, "velocity_input")       # a config pickled before the field existed

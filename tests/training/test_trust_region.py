@@ -1,6 +1,6 @@
 """The trust-region guard of the PPO update (``ppo.max_kl``, training/trainer.py).
 
-(a) ``_StepUndo`` takes an Adam step back exactly: parameters and moments, including the optimizer's first step.
+(a) ``StepUndo`` takes an Adam step back exactly: parameters and moments, including the optimizer's first step.
 (b) In a real update, a bound no step can satisfy leaves the networks as they were and reports ``kl_stop``; without
     the guard the same update moves them; a generous bound never fires.
 """
@@ -15,7 +15,8 @@ import torch
 from tensordict import TensorDict
 
 from dwqpp.training.config import PPOCfg, smoke_preset
-from dwqpp.training.trainer import Trainer, _StepUndo
+from dwqpp.training.step_undo import StepUndo
+from dwqpp.training.trainer import Trainer
 
 
 def adam_problem(seed: int) -> tuple[list[torch.nn.Parameter], torch.optim.Adam]:
@@ -42,7 +43,7 @@ def snapshot(params: list[torch.nn.Parameter], optim: torch.optim.Adam) -> list[
 @pytest.mark.parametrize("steps_before", [0, 1, 3])
 def test_undo_restores_parameters_and_adam_state(seed: int, steps_before: int) -> None:
     params, optim = adam_problem(seed)
-    undo = _StepUndo(params, optim)
+    undo = StepUndo(params, optim)
     for s in range(steps_before):
         adam_step(params, optim, seed=100 * seed + s)
     before = snapshot(params, optim)
@@ -67,7 +68,7 @@ def test_undo_restores_parameters_and_adam_state(seed: int, steps_before: int) -
 def test_restore_before_save_is_an_error() -> None:
     params, optim = adam_problem(0)
     with pytest.raises(RuntimeError, match="before save"):
-        _StepUndo(params, optim).restore()
+        StepUndo(params, optim).restore()
 
 
 def test_max_kl_is_range_checked() -> None:
@@ -96,8 +97,8 @@ def one_update(tmp_path: Path, max_kl: float) -> tuple[dict[str, float], bool]:
 
 def test_guard_undoes_every_step_under_an_unreachable_bound(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     restores: list[int] = []
-    restore = _StepUndo.restore
-    monkeypatch.setattr(_StepUndo, "restore", lambda self: (restores.append(1), restore(self))[1])
+    restore = StepUndo.restore
+    monkeypatch.setattr(StepUndo, "restore", lambda self: (restores.append(1), restore(self))[1])
     row, changed = one_update(tmp_path, max_kl=1e-12)     # KL 0 before the first step, > 0 after it: undone
     assert row["kl_stop"] == 1 and restores == [1] and not changed
     row, changed = one_update(tmp_path, max_kl=0.0)       # off: the same update moves the networks
