@@ -20,7 +20,8 @@ from tqdm import trange
 
 from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.rotations import quat_to_matrix
-from dwqpp.envs.terrain import single_tile_terrain, terrain_mesh
+from dwqpp.envs.terrain import single_tile_terrain
+from dwqpp.envs.terrain_mesh import terrain_mesh
 from dwqpp.envs.terrain_tiles import KINDS, TileParams
 from dwqpp.training.build import make_agent, make_env
 from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, load_policy_state

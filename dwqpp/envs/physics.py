@@ -20,7 +20,8 @@ from dwqpp.envs.raycast import raycast_height_function
 from dwqpp.envs.rotations import quat_to_matrix
 from dwqpp.envs.scene import build_scene
 from dwqpp.envs.sensors import livox_rays, sensor_rays
-from dwqpp.envs.terrain import TerrainData, height_at_packed, pack_cells
+from dwqpp.envs.terrain import TerrainData
+from dwqpp.envs.terrain_height import height_at_packed, pack_cells
 
 
 class QuadrupedPhysics:

@@ -9,7 +9,8 @@ import numpy as np
 from dm_control import mjcf
 
 from dwqpp.envs.robot import RobotSpec
-from dwqpp.envs.terrain import TerrainData, mujoco_hfield
+from dwqpp.envs.terrain import TerrainData
+from dwqpp.envs.terrain_mesh import mujoco_hfield
 
 TERRAIN_GROUP = 0          # geom group of the terrain: the only group the exteroceptive rays see
 CONE_TYPES = ("pyramidal", "elliptic")

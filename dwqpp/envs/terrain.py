@@ -9,14 +9,14 @@ inside a flat border of ``border_size``; (x0, y0) = (-border, -border), so tile 
 x in [level*tile, (level+1)*tile), y in [col*tile, (col+1)*tile). Robots spawn at ``tile_origins[level, col]``:
 the tile centre and the ground height there.
 
-Surface. ``height_at`` = max(heightfield, box raster): the heightfield is interpolated on MuJoCo's own
-triangulation (each cell split along its (i, j)-(i+1, j+1) diagonal; ``mj_rayHfield`` / ``mjc_ConvexHField``), so
+Surface (terrain_height.py). ``height_at`` = max(heightfield, box raster): the heightfield is interpolated on MuJoCo's
+own triangulation (each cell split along its (i, j)-(i+1, j+1) diagonal; ``mj_rayHfield`` / ``mjc_ConvexHField``), so
 it is exact, not bilinear; ``box_raster[i, j]`` is the top of the highest box over cell
 [x0 + i*res, x0 + (i+1)*res) x [y0 + j*res, ...), or ``NO_BOX`` (-1000 m, finite) where there is none. Box edges lie
 on the lattice, so the floor-cell lookup is exact. Each box's bottom is the lowest heightfield vertex under it.
 
-MuJoCo (for the scene builder). ``mujoco_hfield(data)`` returns the elevation ALREADY TRANSPOSED to MuJoCo's
-layout, shape [C, R] = [nrow, ncol]: MuJoCo rows run along y and columns along x, vertex (r, c) at local
+MuJoCo (terrain_mesh.py, for the scene builder). ``mujoco_hfield(data)`` returns the elevation ALREADY TRANSPOSED to
+MuJoCo's layout, shape [C, R] = [nrow, ncol]: MuJoCo rows run along y and columns along x, vertex (r, c) at local
 (-rx + c*2rx/(ncol-1), -ry + r*2ry/(nrow-1)), height pos_z + data[r, c]*size[2]. Declare
 ``<hfield name=.. nrow=C ncol=R size="rx ry range base"/>`` WITHOUT ``elevation`` and, after compiling, write
 ``model.hfield_data[:] = data.ravel()``: the XML ``elevation`` attribute is re-normalised and its rows are flipped
@@ -28,10 +28,8 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 import numpy as np
-import torch
-import trimesh
-from torch import Tensor
 
+from dwqpp.envs.terrain_height import height_at
 from dwqpp.envs.terrain_tiles import KINDS, TileGeom, TileParams, build_tile
 
 NO_BOX = -1.0e3  # box_raster value where no box covers a cell [m]: finite, below any surface
@@ -296,126 +294,3 @@ def single_tile_terrain(
     cfg = TerrainCfg(num_levels=1, num_cols=1) if cfg is None else cfg
     params = tile_params(cfg, tile, difficulty) if isinstance(tile, str) else tile
     return _assemble([[params]], cfg.tile_cells, cfg.border_cells, cfg.resolution, rng, cfg.max_box_cells)
-
-
-def height_at(data: TerrainData, xy: np.ndarray) -> np.ndarray:
-    """z(x, y) = max(heightfield on MuJoCo's triangulation, box raster cell); xy [..., 2] -> [...], float64.
-
-    Queries outside the grid are clamped to its edge.
-    """
-    hf, rows, cols = data.hfield.astype(np.float64), data.hfield.shape[0], data.hfield.shape[1]
-    fx = np.clip((xy[..., 0] - data.origin[0]) / data.resolution, 0.0, rows - 1)  # [...] lattice coordinates
-    fy = np.clip((xy[..., 1] - data.origin[1]) / data.resolution, 0.0, cols - 1)
-    i = np.minimum(np.floor(fx).astype(np.int64), rows - 2)
-    j = np.minimum(np.floor(fy).astype(np.int64), cols - 2)
-    u, v = fx - i, fy - j  # [...] in [0, 1]
-    h00, h10, h01, h11 = hf[i, j], hf[i + 1, j], hf[i, j + 1], hf[i + 1, j + 1]
-    z = np.where(u >= v, h00 + u * (h10 - h00) + v * (h11 - h10), h00 + v * (h01 - h00) + u * (h11 - h01))
-    return np.maximum(z, data.box_raster[i, j])
-
-
-def terrain_tensors(data: TerrainData, device: torch.device | str = "cpu") -> tuple[Tensor, Tensor]:
-    """(hfield [R, C], box_raster [R-1, C-1]) as float32 tensors for :func:`height_at_torch`."""
-    return (torch.tensor(data.hfield, dtype=torch.float32, device=device),
-            torch.tensor(data.box_raster, dtype=torch.float32, device=device))  # fmt: skip
-
-
-def _lattice(xy: Tensor, origin: tuple[float, float], res: float, rows: int, cols: int
-             ) -> tuple[Tensor, Tensor, Tensor, Tensor]:
-    """Cell (i, j) as floats and in-cell coordinates (u, v) in [0, 1] of xy [..., 2] on a [rows, cols] vertex
-    lattice, clamped to its edge. Returns four [P] tensors (P = xy.numel() / 2)."""
-    fx = ((xy[..., 0] - origin[0]) / res).clamp_(0.0, rows - 1).reshape(-1)  # [P] lattice coordinates
-    fy = ((xy[..., 1] - origin[1]) / res).clamp_(0.0, cols - 1).reshape(-1)
-    i = fx.floor().clamp_(max=rows - 2)
-    j = fy.floor().clamp_(max=cols - 2)
-    return i, j, fx.sub_(i), fy.sub_(j)
-
-
-def _triangle(h00: Tensor, h10: Tensor, h01: Tensor, h11: Tensor, u: Tensor, v: Tensor) -> Tensor:
-    """MuJoCo's triangulation of a cell: z = h00 + a*(h_mid - h00) + b*(h11 - h_mid), a = max(u, v),
-    b = min(u, v), h_mid = h10 if u >= v (triangle (i,j)-(i+1,j)-(i+1,j+1)) else h01. All [P]."""
-    h_mid = torch.where(u >= v, h10, h01)
-    return torch.addcmul(h00, torch.maximum(u, v), h_mid - h00).addcmul_(torch.minimum(u, v), h11 - h_mid)
-
-
-def height_at_torch(hfield: Tensor, box: Tensor, origin: tuple[float, float], res: float, xy: Tensor) -> Tensor:
-    """Torch twin of :func:`height_at`: hfield [R, C], box [R-1, C-1], xy [..., 2] -> [...] (no loops).
-
-    Neighbour vertices are gathered through shifted views of the flat heightfield, so one int32 index serves all
-    four; float32 index arithmetic is exact below 2^24 vertices (the default grid has 4.6M).
-    """
-    rows, cols = hfield.shape
-    i, j, u, v = _lattice(xy, origin, res, rows, cols)
-    kf = i * cols + j  # [P] flat index of vertex (i, j), as float
-    k = kf.int()
-    k_box = kf.sub_(i).int()  # cell (i, j) of the [R-1, C-1] raster: i*(C-1) + j
-    flat = hfield.reshape(-1)
-    z = _triangle(flat.index_select(0, k), flat[cols:].index_select(0, k), flat[1:].index_select(0, k),
-                  flat[cols + 1 :].index_select(0, k), u, v)  # [P]
-    return torch.maximum(z, box.reshape(-1).index_select(0, k_box)).reshape(xy.shape[:-1])
-
-
-def pack_cells(hfield: Tensor, box: Tensor) -> Tensor:
-    """Per raster cell (i, j) the row (h00, h10, h01, h11, box top): [R-1, C-1, 5], for :func:`height_at_packed`."""
-    return torch.stack((hfield[:-1, :-1], hfield[1:, :-1], hfield[:-1, 1:], hfield[1:, 1:], box), -1).contiguous()
-
-
-def height_at_packed(cells: Tensor, origin: tuple[float, float], res: float, xy: Tensor) -> Tensor:
-    """:func:`height_at_torch` from :func:`pack_cells` rows: ONE gather of 5 contiguous floats per point instead of
-    five scattered ones (the 191k-point height scan misses the cache on every gather). Bit-identical results.
-
-    cells [R-1, C-1, 5], xy [..., 2] -> [...].
-    """
-    i, j, u, v = _lattice(xy, origin, res, cells.shape[0] + 1, cells.shape[1] + 1)
-    k = (i * cells.shape[1] + j).int()  # [P] cell index (float arithmetic exact below 2^24 cells)
-    h00, h10, h01, h11, top = cells.reshape(-1, 5).index_select(0, k).unbind(-1)  # [P] each
-    return torch.maximum(_triangle(h00, h10, h01, h11, u, v), top).reshape(xy.shape[:-1])
-
-
-def mujoco_hfield(
-    data: TerrainData, base_depth: float = 1.0
-) -> tuple[np.ndarray, tuple[float, float, float, float], tuple[float, float, float]]:
-    """(elevation [C, R] in [0, 1] TRANSPOSED to MuJoCo rows = y, size (rx, ry, range, base), geom pos (x, y, z_min)).
-
-    MuJoCo's surface z = pos_z + elevation[r, c] * range then reproduces ``data.hfield[c, r]``. A flat terrain gets
-    range 1 mm (MuJoCo needs a positive size) and all-zero elevation.
-    """
-    if base_depth <= 0.0:
-        raise ValueError(f"base_depth must be > 0 m, got {base_depth}")
-    hf = data.hfield.astype(np.float64)
-    z_min, z_max = float(hf.min()), float(hf.max())
-    span = z_max - z_min if z_max - z_min > 1e-6 else 1e-3
-    elev = np.ascontiguousarray(((hf - z_min) / span).T, dtype=np.float32)  # [C, R] = [nrow (y), ncol (x)]
-    rx, ry = (hf.shape[0] - 1) * data.resolution / 2, (hf.shape[1] - 1) * data.resolution / 2
-    return elev, (rx, ry, span, base_depth), (data.origin[0] + rx, data.origin[1] + ry, z_min)
-
-
-def _mesh(hf: np.ndarray, x0: float, y0: float, res: float, boxes: np.ndarray) -> trimesh.Trimesh:
-    rows, cols = hf.shape
-    gi, gj = np.meshgrid(np.arange(rows), np.arange(cols), indexing="ij")
-    verts = [np.stack([x0 + gi * res, y0 + gj * res, hf], -1).reshape(-1, 3)]  # [R*C, 3]
-    k = (gi[:-1, :-1] * cols + gj[:-1, :-1]).reshape(-1)  # [cells] vertex (i, j)
-    faces = [np.concatenate([np.stack([k, k + cols, k + cols + 1], -1),  # MuJoCo's diagonal, normals up
-                             np.stack([k, k + cols + 1, k + 1], -1)])]  # fmt: skip
-    if len(boxes):
-        unit = trimesh.creation.box(extents=(2.0, 2.0, 2.0))
-        corner = boxes[:, None, :3] + boxes[:, None, 3:] * unit.vertices[None]  # [M, 8, 3]
-        verts.append(corner.reshape(-1, 3))
-        faces.append((unit.faces[None] + rows * cols + 8 * np.arange(len(boxes))[:, None, None]).reshape(-1, 3))
-    return trimesh.Trimesh(np.concatenate(verts), np.concatenate(faces), process=False)
-
-
-def terrain_mesh(data: TerrainData) -> trimesh.Trimesh:
-    """Whole terrain as one triangle mesh (heightfield on MuJoCo's triangulation + box geoms; not watertight)."""
-    return _mesh(data.hfield.astype(np.float64), *data.origin, data.resolution, data.boxes.astype(np.float64))
-
-
-def tile_mesh(data: TerrainData, level: int, col: int) -> trimesh.Trimesh:
-    """Mesh of tile (level, col): its heightfield vertices and the boxes whose centre lies in it."""
-    x_lo, x_hi, y_lo, y_hi = data.tile_bounds(level, col)
-    n, res = round(data.tile_size / data.resolution), data.resolution
-    i0, j0 = round((x_lo - data.origin[0]) / res), round((y_lo - data.origin[1]) / res)
-    b = data.boxes.astype(np.float64)
-    inside = (b[:, 0] >= x_lo) & (b[:, 0] < x_hi) & (b[:, 1] >= y_lo) & (b[:, 1] < y_hi)
-    hf = data.hfield[i0 : i0 + n + 1, j0 : j0 + n + 1].astype(np.float64)
-    return _mesh(hf, x_lo, y_lo, res, b[inside])

@@ -13,22 +13,9 @@ import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dwqpp.envs.terrain import (
-    NO_BOX,
-    TerrainCfg,
-    TerrainData,
-    generate_terrain,
-    height_at,
-    height_at_packed,
-    height_at_torch,
-    mujoco_hfield,
-    pack_cells,
-    single_tile_terrain,
-    terrain_mesh,
-    terrain_tensors,
-    tile_mesh,
-    tile_params,
-)
+from dwqpp.envs.terrain import NO_BOX, TerrainCfg, TerrainData, generate_terrain, single_tile_terrain, tile_params
+from dwqpp.envs.terrain_height import height_at, height_at_packed, height_at_torch, pack_cells, terrain_tensors
+from dwqpp.envs.terrain_mesh import mujoco_hfield, terrain_mesh, tile_mesh
 from dwqpp.envs.terrain_tiles import KINDS, TileParams
 
 GRID_KINDS = ("flat", "rough", "slope_up", "slope_down", "stairs_up", "stairs_down", "discrete", "gap")
