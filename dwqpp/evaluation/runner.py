@@ -19,6 +19,7 @@ from dwqpp.evaluation import metrics as M
 from dwqpp.evaluation.scenarios import Scenario
 from dwqpp.training.build import make_agent, make_env
 from dwqpp.training.config import TrainCfg
+from dwqpp.training.seeding import generator
 from dwqpp.transforms.base import set_evaluation
 from dwqpp.transforms.failures import ExteroFailure, FailureCfg
 
@@ -64,7 +65,7 @@ def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int, physic
                                   rng=np.random.default_rng(seed))
     extra = []
     if sc.failure != "none" and not cfg.blind:
-        extra = [ExteroFailure(FailureCfg(mode=sc.failure), generator=torch.Generator().manual_seed(seed + 5))]
+        extra = [ExteroFailure(FailureCfg(mode=sc.failure), generator=generator(seed, "failure"))]
     env = make_env(cfg, seed=seed, terrain=terrain, extra=extra)
     set_evaluation(env)
     return env

@@ -23,6 +23,7 @@ from dwqpp.modules.policy import BlindPolicyModule, PolicyModule
 from dwqpp.objectives.adaboot import AdaBoot
 from dwqpp.objectives.dreamwaqpp_loss import DreamWaQppLoss
 from dwqpp.training.config import TrainCfg
+from dwqpp.training.seeding import derived_seed, generator, seed_global
 from dwqpp.transforms.delay import ProprioDelay
 from dwqpp.transforms.history import ProprioHistory
 from dwqpp.transforms.memory import ExteroceptiveMemory
@@ -38,21 +39,25 @@ BLIND_OUT = ("loc", "scale", "v_hat", "z_p", "mu_p", "sigma_p", "o_next_hat", "e
 
 def make_env(cfg: TrainCfg, *, seed: int, terrain: TerrainData | None = None,
              extra: list | None = None) -> TransformedEnv:
-    """The quadruped env wrapped in the paper's observation pipeline (each transform seeded from ``seed``).
+    """The quadruped env wrapped in the paper's observation pipeline (each transform its generator of ``seed``).
 
     Order: delay (200 Hz) -> proprio noise -> Roll-Drop -> history; [extra (e.g. a failure mode) -> sensor bias ->
     point noise -> memory]. Evaluation switches the randomisers off with ``transforms.base.set_evaluation``.
     The transforms draw on the env's device (their generators live there) and keep their state there.
     """
-    base = QuadrupedEnv(cfg.env, terrain=terrain, seed=seed)
+    base = QuadrupedEnv(cfg.env, terrain=terrain, seed=derived_seed(seed, "env"))
     dev = base.device
-    g = [torch.Generator(device=dev).manual_seed(seed * 7919 + i + 1) for i in range(6)]
     o = cfg.obs
-    chain = [ProprioDelay(o.delay, generator=g[0]), ProprioNoise(o.proprio_noise, generator=g[1]),
-             RollDrop(o.roll_drop, generator=g[4]), ProprioHistory(o.history)]
+
+    def gen(name: str) -> torch.Generator:
+        return generator(seed, name, dev)
+
+    chain = [ProprioDelay(o.delay, generator=gen("delay")),
+             ProprioNoise(o.proprio_noise, generator=gen("proprio_noise")),
+             RollDrop(o.roll_drop, generator=gen("roll_drop")), ProprioHistory(o.history)]
     if not cfg.blind:
-        chain += [*(extra or []), SensorBias(o.sensor_bias, generator=g[2]), PointNoise(o.point_noise, generator=g[3]),
-                  ExteroceptiveMemory(o.memory)]
+        chain += [*(extra or []), SensorBias(o.sensor_bias, generator=gen("sensor_bias")),
+                  PointNoise(o.point_noise, generator=gen("point_noise")), ExteroceptiveMemory(o.memory)]
     return TransformedEnv(base, Compose(*chain).to(dev))
 
 
@@ -113,7 +118,7 @@ def make_agent(cfg: TrainCfg, *, seed: int) -> Agent:
 
     Everything lives on the env's device (``cfg.env.device``), the loss's and the rollout noise's generators too.
     """
-    torch.manual_seed(seed)                       # network initialisation; the recipe is the only seeding site
+    seed_global(seed)                             # network initialisation, then the actor's samples (seeding.py)
     dev = cfg.env.device
     ctx, ac = cfg.context, cfg.actor_critic
     G = cfg.env.height_scan.num_points
@@ -137,8 +142,8 @@ def make_agent(cfg: TrainCfg, *, seed: int) -> Agent:
                            in_keys=[layout.PRIVILEGED, layout.HEIGHT_SCAN])
     loss = DreamWaQppLoss(actor, critic, cfg.loss, height_encoder=None if cfg.blind else height_encoder,
                           proprio_decoder=encoder.proprio.decoder, height_decoder=height_decoder,
-                          generator=torch.Generator(device=dev).manual_seed(seed + 101)).to(dev)
+                          generator=generator(seed, "loss", dev)).to(dev)
     noise = RolloutNoise(ctx.z_p, eps_pe, loss.adaboot,
-                         generator=torch.Generator(device=dev).manual_seed(seed + 202), scale=cfg.latent_noise)
+                         generator=generator(seed, "rollout_noise", dev), scale=cfg.latent_noise)
     return Agent(actor=actor, rollout_policy=TensorDictSequential(noise, actor), noise=noise, critic=critic,
                  loss=loss, encoder=encoder, policy_module=policy)

@@ -35,6 +35,7 @@ from dwqpp.training.collect import make_collector, sync_collector
 from dwqpp.training.config import TrainCfg
 from dwqpp.training.curve import plot_learning_curve
 from dwqpp.training.logs import continue_metrics_csv, run_loggers
+from dwqpp.training.seeding import generator
 from dwqpp.training.state import TrainerState
 from dwqpp.training.step_undo import StepUndo, policy_kl
 
@@ -70,7 +71,7 @@ class Trainer(TrainerState):
         self.iteration = 0
         self.frames = 0
         self.wall = 0.0
-        self.shuffle = torch.Generator().manual_seed(cfg.seed + 303)
+        self.shuffle = generator(cfg.seed, "shuffle")
         self.running_return = torch.zeros(cfg.env.num_envs)
         self.running_length = torch.zeros(cfg.env.num_envs)
         if source is not None:
