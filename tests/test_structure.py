@@ -1,6 +1,7 @@
 """The package's structure: layers point down, no import cycles, no library file over 300 lines.
 
-Layers (docs/design.md): envs; transforms (may read envs' keys and rotations); modules and objectives (plain torch);
+Layers (docs/design.md): ``dwqpp.keys`` (the TensorDict key names, imported by all); envs; transforms (may read
+envs' layout and rotations); modules and objectives (plain torch);
 training on those; evaluation on training; recipes on top (outside the package). Imports under ``TYPE_CHECKING``
 are annotations only and are not counted.
 """
@@ -13,13 +14,14 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "dwqpp"
 MAX_LINES = 300
-ALLOWED = {                    # package -> the packages it may import
-    "envs": set(),
-    "transforms": {"envs"},
-    "modules": set(),
-    "objectives": set(),
-    "training": {"envs", "transforms", "modules", "objectives"},
-    "evaluation": {"envs", "transforms", "modules", "objectives", "training"},
+ALLOWED = {                    # package -> the packages it may import (dwqpp.keys, the key names, is for everyone)
+    "keys": set(),
+    "envs": {"keys"},
+    "transforms": {"keys", "envs"},
+    "modules": {"keys"},
+    "objectives": {"keys"},
+    "training": {"keys", "envs", "transforms", "modules", "objectives"},
+    "evaluation": {"keys", "envs", "transforms", "modules", "objectives", "training"},
 }
 
 
@@ -39,7 +41,9 @@ def import_graph() -> dict[str, set[str]]:
         for node in ast.walk(tree):
             if id(node) in typing_only:
                 continue
-            if isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "dwqpp":
+            if isinstance(node, ast.ImportFrom) and node.module == "dwqpp":      # from dwqpp import keys
+                deps |= {f"dwqpp.{a.name}" for a in node.names}
+            elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "dwqpp":
                 deps.add(node.module)
             elif isinstance(node, ast.Import):
                 deps |= {a.name for a in node.names if a.name.split(".")[0] == "dwqpp"}

@@ -14,6 +14,8 @@ Noise given in physical units (docs/reference.md, "Observation noise") must be m
 
 from __future__ import annotations
 
+from dwqpp import keys
+
 PROPRIO_DIM = 45
 NUM_ACTIONS = 12
 
@@ -32,16 +34,16 @@ COMMAND_SCALE = (LIN_VEL_SCALE, LIN_VEL_SCALE, ANG_VEL_SCALE)
 
 HEIGHT_SCAN_DIM = 187  # 17 x 11 grid, docs/reference.md, "Height grid"
 
-# TensorDict keys written by the env (the full table, with what each transform requires: docs/keys.md).
-PROPRIO = "proprio"                      # [N, 45]
-PROPRIO_SUBSTEPS = "proprio_substeps"    # [N, S, 45] o^p after each physics substep, newest last ([:, -1] == proprio)
-POINTS = "points"                        # [N, P, 3] latest scan, body frame at scan time (true extrinsic)
-POINTS_MASK = "points_mask"              # [N, P] bool, False for missed rays (their points are 0, never inf/NaN)
-SENSOR_POSE = "sensor_pose"              # [N, 7] sensor pose in the body frame: xyz + quaternion (w, x, y, z)
-SCAN_AGE = "scan_age"                    # [N] int64, control steps since `points` was measured (0 = fresh)
-SCAN_TIME = "scan_time"                  # [N] float32, episode time at which `points` was measured [s]
-IMU_QUAT = "imu_quat"                    # [N, 4] base orientation in the world frame (w, x, y, z)
-BASE_LIN_VEL = "base_lin_vel"            # [N, 3] ground-truth body-frame linear velocity [m/s], unscaled
-PRIVILEGED = "privileged"                # [N, D_priv] critic state
-HEIGHT_SCAN = "height_scan"              # [N, 187] terrain height relative to the base, unscaled [m]
-COMMAND_KEY = "command"                  # [N, 3] (vx, vy, yaw rate), unscaled
+# TensorDict keys written by the env, re-exported from dwqpp.keys (which names every key; shapes: docs/keys.md)
+PROPRIO = keys.PROPRIO
+PROPRIO_SUBSTEPS = keys.PROPRIO_SUBSTEPS
+POINTS = keys.POINTS
+POINTS_MASK = keys.POINTS_MASK
+SENSOR_POSE = keys.SENSOR_POSE
+SCAN_AGE = keys.SCAN_AGE
+SCAN_TIME = keys.SCAN_TIME
+IMU_QUAT = keys.IMU_QUAT
+BASE_LIN_VEL = keys.BASE_LIN_VEL
+PRIVILEGED = keys.PRIVILEGED
+HEIGHT_SCAN = keys.HEIGHT_SCAN
+COMMAND_KEY = keys.COMMAND

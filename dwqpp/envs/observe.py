@@ -10,6 +10,7 @@ import torch
 from tensordict import TensorDict, TensorDictBase
 from torch import Tensor
 
+from dwqpp import keys
 from dwqpp.envs import layout
 from dwqpp.envs.observations import all_finite, privileged_obs, proprio_obs
 from dwqpp.envs.physics import QuadrupedPhysics
@@ -62,7 +63,7 @@ class Observer:
             layout.PRIVILEGED: priv,
             layout.HEIGHT_SCAN: height_scan,
             layout.COMMAND_KEY: commands.clone(),
-            "info": TensorDict({k: t[r].clone() for k, t in task.info.items()}, batch_size=[N]),
+            keys.INFO: TensorDict({k: t[r].clone() for k, t in task.info.items()}, batch_size=[N]),
         }
         if task.cfg.camera:
             out |= {

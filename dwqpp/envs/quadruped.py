@@ -17,6 +17,7 @@ from torch import Tensor
 from torchrl.data import Categorical, Composite, Unbounded
 from torchrl.envs import EnvBase
 
+from dwqpp import keys
 from dwqpp.envs import layout
 from dwqpp.envs.config import BACKENDS, INFO_KEYS, QuadrupedCfg
 from dwqpp.envs.observations import PRIVILEGED_DIM
@@ -68,7 +69,7 @@ class QuadrupedEnv(EnvBase):
             layout.PRIVILEGED: Unbounded((N, PRIVILEGED_DIM)),
             layout.HEIGHT_SCAN: Unbounded((N, G)),
             layout.COMMAND_KEY: Unbounded((N, 3)),
-            "info": Composite({k: Unbounded((N,)) for k in INFO_KEYS}, shape=(N,)),
+            keys.INFO: Composite({k: Unbounded((N,)) for k in INFO_KEYS}, shape=(N,)),
         }
         if self.cfg.camera:
             obs |= {

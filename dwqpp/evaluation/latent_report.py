@@ -7,6 +7,8 @@ from pathlib import Path
 
 import matplotlib
 
+from dwqpp import keys
+
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
@@ -41,14 +43,14 @@ def analyze_latents(cfg: TrainCfg, model_state: dict, *, robots: int, seed: int,
         return {"skipped": "blind policy: no exteroceptive latent"}
     policy = checkpoint_policy(cfg, model_state)
     encoder = policy.agent.encoder                                                  # type: ignore[attr-defined]
-    lat: dict[str, dict[str, np.ndarray]] = {"z_p": {}, "z_e": {}, "z_pe": {}}
+    lat: dict[str, dict[str, np.ndarray]] = {keys.Z_P: {}, keys.Z_E: {}, keys.Z_PE: {}}
     corr: dict[str, float] = {}
     heat: dict[str, np.ndarray] = {}
     for sc in latent_scenarios():
         rec = run_scenario(cfg, policy, sc, num_robots=robots, seed=seed, keep_records=True)["records"]
         for k in lat:
             lat[k][sc.name] = alive_samples(rec[k], rec["term"]).numpy()
-        c = cross_correlation(torch.as_tensor(lat["z_p"][sc.name]), torch.as_tensor(lat["z_e"][sc.name]))
+        c = cross_correlation(torch.as_tensor(lat[keys.Z_P][sc.name]), torch.as_tensor(lat[keys.Z_E][sc.name]))
         corr[sc.name] = float(c.abs().mean())
         heat[sc.name] = c.numpy()
     fig, axes = plt.subplots(1, 3, figsize=(13, 4))
@@ -70,7 +72,7 @@ def analyze_latents(cfg: TrainCfg, model_state: dict, *, robots: int, seed: int,
     fig.savefig(out_dir / "latent_correlation.png", dpi=110)
     plt.close(fig)
     stairs = latent_scenarios()[1]
-    dims = modulation_dims(torch.as_tensor(lat["z_pe"][stairs.name]), offset=cfg.context.z_p)
+    dims = modulation_dims(torch.as_tensor(lat[keys.Z_PE][stairs.name]), offset=cfg.context.z_p)
     mod = {}
     for s in SCALES:
         with scaled_latents(encoder, dims, s):

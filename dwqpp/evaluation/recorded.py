@@ -9,6 +9,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor
 
+from dwqpp import keys
 from dwqpp.evaluation.runner import checkpoint_policy, scenario_env
 from dwqpp.evaluation.scenarios import linear_stairs
 from dwqpp.training.config import TrainCfg
@@ -32,8 +33,8 @@ def recorded_inputs(cfg: TrainCfg, model_state: dict, *, num_robots: int = 8, se
         raise ValueError(f"every must be >= 1 control step, got {every}")
     env = scenario_env(cfg, linear_stairs(0.10, seconds=max(seconds, 1.0)), num_robots, seed)
     policy = checkpoint_policy(cfg, model_state)
-    keys = contract(cfg)["inputs"]
-    samples: dict[str, list[Tensor]] = {k: [] for k in [*keys, "loc"]}
+    names = contract(cfg)["inputs"]
+    samples: dict[str, list[Tensor]] = {k: [] for k in [*names, keys.LOC]}
     td = env.reset()
     for t in range(round(seconds / env.base_env.dt)):
         td = policy(td)
@@ -41,5 +42,5 @@ def recorded_inputs(cfg: TrainCfg, model_state: dict, *, num_robots: int = 8, se
             for k in samples:
                 samples[k].append(td[k].clone())
         td = env.step(td)["next"]
-    inputs = tuple(torch.cat(samples[k]) for k in keys)
-    return (inputs, torch.cat(samples["loc"])) if return_actions else inputs
+    inputs = tuple(torch.cat(samples[k]) for k in names)
+    return (inputs, torch.cat(samples[keys.LOC])) if return_actions else inputs

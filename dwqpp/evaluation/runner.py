@@ -10,6 +10,7 @@ import numpy as np
 import torch
 from tensordict import TensorDictBase
 
+from dwqpp import keys
 from dwqpp.envs import layout
 from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.rotations import yaw_of
@@ -40,7 +41,7 @@ def checkpoint_policy(cfg: TrainCfg, model_state: dict) -> Policy:
     @torch.no_grad()
     def act(td: TensorDictBase) -> TensorDictBase:
         td = agent.rollout_policy(td)
-        td["action"] = td["loc"]
+        td["action"] = td[keys.LOC]
         return td
 
     act.agent = agent                                   # type: ignore[attr-defined]  # the latent analysis hooks it
@@ -94,15 +95,15 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
         td[layout.COMMAND_KEY] = base.task.commands.clone()
     x0 = base.sim.qpos()[:, 0].clone()
     steps = round(sc.seconds / base.dt)
-    rec: dict[str, list[torch.Tensor]] = {k: [] for k in ("x", "term", "cmd", "v", "v_hat", "calf", "dist",
-                                                           "h", "h_hat", "z_p", "z_e", "z_pe", "foot_h", "overflow",
-                                                           "foot_contact")}
+    rec: dict[str, list[torch.Tensor]] = {k: [] for k in ("x", "term", "cmd", "v", keys.V_HAT, "calf", "dist", "h",
+                                                           keys.H_HAT, keys.Z_P, keys.Z_E, keys.Z_PE, "foot_h",
+                                                           "overflow", "foot_contact")}
     for _ in range(steps):
         yaw = yaw_of(base.sim.qpos()[:, 3:7])
         base.task.commands[:, 2] = (-0.5 * torch.atan2(yaw.sin(), yaw.cos())).clamp(-1.0, 1.0)   # hold heading +x
         td = policy(td)
         if keep_records:
-            for k in ("z_p", "z_e", "z_pe"):
+            for k in (keys.Z_P, keys.Z_E, keys.Z_PE):
                 if k in td.keys():
                     rec[k].append(td[k].clone())
         td = env.step(td)
@@ -115,13 +116,14 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
         rec["term"].append(nxt["terminated"][:, 0].clone())
         rec["cmd"].append(nxt[layout.COMMAND_KEY][:, :2].clone())
         rec["v"].append(nxt[layout.BASE_LIN_VEL].clone())
-        rec["v_hat"].append(td["v_hat"].clone() if "v_hat" in td.keys() else torch.full((num_robots, 3), math.nan))
-        rec["calf"].append(nxt["info", "calf_collisions"].clone())
-        rec["dist"].append(nxt["info", "distance"].clone())
-        rec["overflow"].append(nxt["info", "box_overflow"].clone())
+        rec[keys.V_HAT].append(td[keys.V_HAT].clone() if keys.V_HAT in td.keys()
+                               else torch.full((num_robots, 3), math.nan))
+        rec["calf"].append(nxt[keys.INFO, "calf_collisions"].clone())
+        rec["dist"].append(nxt[keys.INFO, "distance"].clone())
+        rec["overflow"].append(nxt[keys.INFO, "box_overflow"].clone())
         rec["h"].append(td[layout.HEIGHT_SCAN].clone())
-        rec["h_hat"].append(td["h_hat"].clone() if "h_hat" in td.keys() else torch.full_like(td[layout.HEIGHT_SCAN],
-                                                                                             math.nan))
+        rec[keys.H_HAT].append(td[keys.H_HAT].clone() if keys.H_HAT in td.keys()
+                               else torch.full_like(td[layout.HEIGHT_SCAN], math.nan))
         td = nxt
     r = {k: torch.stack(v) for k, v in rec.items() if v}               # [T, N, ...]
     out = summarize(sc, r, base.dt)
@@ -138,8 +140,8 @@ def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
         "distance": M.value_at_end(r["dist"], term),
         "calf_collisions": M.value_at_end(r["calf"], term),
         "track_err": M.tracking_error(r["cmd"], r["v"][..., :2], term),
-        "est_err": M.abs_error(r["v_hat"], r["v"], term),              # [N, 3]
-        "recon_err": M.abs_error(r["h_hat"], r["h"], term).mean(-1),  # [N]
+        "est_err": M.abs_error(r[keys.V_HAT], r["v"], term),              # [N, 3]
+        "recon_err": M.abs_error(r[keys.H_HAT], r["h"], term).mean(-1),  # [N]
     }
     if sc.goal_x is not None:
         out["success"] = M.reached_goal(r["x"], term, sc.goal_x, round(sc.goal_seconds / dt))

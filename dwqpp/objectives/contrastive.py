@@ -13,6 +13,8 @@ from tensordict.utils import NestedKey
 from torch import Tensor, nn
 from torchrl.objectives import LossModule
 
+from dwqpp import keys
+
 Hinge = Literal["elementwise", "distance"]
 
 
@@ -104,8 +106,8 @@ class ContrastiveLoss(LossModule):
 
     @dataclass
     class _AcceptedKeys:
-        z_pe: NestedKey = "z_pe"
-        height_scan: NestedKey = "height_scan"
+        z_pe: NestedKey = keys.Z_PE
+        height_scan: NestedKey = keys.HEIGHT_SCAN
 
     default_keys = _AcceptedKeys
 

@@ -25,6 +25,7 @@ from tensordict.nn import ProbabilisticTensorDictSequential, TensorDictModuleBas
 from torch import Tensor, nn
 from torchrl.objectives import ClipPPOLoss, LossModule
 
+from dwqpp import keys
 from dwqpp.objectives.adaboot import AdaBoot, AdaBootCfg
 from dwqpp.objectives.adaptive_beta import proprio_beta_cfg
 from dwqpp.objectives.contrastive import ContrastiveLoss, ContrastiveLossCfg
@@ -154,7 +155,7 @@ class DreamWaQppLoss(LossModule):
         self.vae_e = None
         if c.vae_e is not None:
             self.vae_e = BetaVAELoss(c.vae_e, suffix="e", decoder=height_decoder)
-            self.vae_e.set_keys(x_hat="h_hat", x="height_scan", mu="mu_pe", sigma="sigma_pe")
+            self.vae_e.set_keys(x_hat=keys.H_HAT, x=keys.HEIGHT_SCAN, mu=keys.MU_PE, sigma=keys.SIGMA_PE)
         self.contrastive = None
         if c.contrastive is not None:
             if height_encoder is None or generator is None:
@@ -189,9 +190,9 @@ class DreamWaQppLoss(LossModule):
             td_out.update(term(aux_td))
         td_out.set("p_boot", self.adaboot.p_boot.detach().clone())
         live = captured[0]
-        if "loc" in live.keys() and "scale" in live.keys() and "loc" in tensordict.keys():
-            td_out.set("kl_gauss", gaussian_policy_kl(tensordict["loc"], tensordict["scale"], live["loc"].detach(),
-                                                      live["scale"].detach()))
+        if keys.LOC in live.keys() and keys.SCALE in live.keys() and keys.LOC in tensordict.keys():
+            td_out.set("kl_gauss", gaussian_policy_kl(tensordict[keys.LOC], tensordict[keys.SCALE],
+                                                      live[keys.LOC].detach(), live[keys.SCALE].detach()))
         return td_out
 
     @torch.no_grad()

@@ -10,6 +10,8 @@ from tensordict.utils import NestedKey
 from torch import Tensor
 from torchrl.objectives import LossModule
 
+from dwqpp import keys
+
 
 def estimation_loss(v_hat: Tensor, v: Tensor) -> Tensor:
     """L_est = MSE(ṽ_t, v_t) (DreamWaQ++ Eq. 6), mean over the 3 components. Returns [N].
@@ -44,8 +46,8 @@ class EstimationLoss(LossModule):
 
     @dataclass
     class _AcceptedKeys:
-        v_hat: NestedKey = "v_hat"
-        v: NestedKey = "base_lin_vel"
+        v_hat: NestedKey = keys.V_HAT
+        v: NestedKey = keys.BASE_LIN_VEL
 
     default_keys = _AcceptedKeys
 

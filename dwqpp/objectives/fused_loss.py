@@ -25,10 +25,11 @@ from tensordict import TensorDictBase
 from tensordict.utils import NestedKey
 from torch import Tensor, nn
 
+from dwqpp import keys
 from dwqpp.objectives.dreamwaqpp_loss import DreamWaQppLoss, gaussian_policy_kl
 from dwqpp.objectives.ppo import clipped_ppo_terms, diag_normal_entropy, diag_normal_log_prob
 
-LOC, SCALE = "loc", "scale"                      # the ProbabilisticActor's distribution parameters
+LOC, SCALE = keys.LOC, keys.SCALE                      # the ProbabilisticActor's distribution parameters
 MASK_KEYS = (("collector", "mask"), "shifted_valid")   # validity masks ClipPPOLoss would reduce with
 
 

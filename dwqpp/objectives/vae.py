@@ -11,6 +11,7 @@ from tensordict.utils import NestedKey
 from torch import Tensor, nn
 from torchrl.objectives import LossModule
 
+from dwqpp import keys
 from dwqpp.objectives.adaptive_beta import AdaptiveBeta, AdaptiveBetaCfg
 
 SIGMA_MIN = 1e-6  # σ is clamped to this inside logarithms (Eq. 5 allows σ = 0)
@@ -102,10 +103,10 @@ class BetaVAELoss(LossModule):
 
     @dataclass
     class _AcceptedKeys:
-        x_hat: NestedKey = "o_next_hat"
-        x: NestedKey = ("next", "proprio")
-        mu: NestedKey = "mu_p"
-        sigma: NestedKey = "sigma_p"
+        x_hat: NestedKey = keys.O_NEXT_HAT
+        x: NestedKey = ("next", keys.PROPRIO)
+        mu: NestedKey = keys.MU_P
+        sigma: NestedKey = keys.SIGMA_P
 
     default_keys = _AcceptedKeys
     decoder: nn.Module | None

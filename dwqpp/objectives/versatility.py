@@ -13,6 +13,7 @@ from tensordict.utils import NestedKey
 from torch import Tensor
 from torchrl.objectives import LossModule
 
+from dwqpp import keys
 from dwqpp.objectives.vae import SIGMA_MIN
 
 LOG_2PI_E = math.log(2.0 * math.pi * math.e)
@@ -120,8 +121,8 @@ class VersatilityLoss(LossModule):
 
     @dataclass
     class _AcceptedKeys:
-        z: NestedKey = "z_pe"
-        sigma: NestedKey = "sigma_pe"
+        z: NestedKey = keys.Z_PE
+        sigma: NestedKey = keys.SIGMA_PE
 
     default_keys = _AcceptedKeys
 

@@ -12,6 +12,7 @@ from torchrl.envs import Compose, TransformedEnv
 from torchrl.modules import ProbabilisticActor, ValueOperator
 from torchrl.modules.distributions import IndependentNormal
 
+from dwqpp import keys
 from dwqpp.envs import layout
 from dwqpp.envs.observations import PRIVILEGED_DIM
 from dwqpp.envs.quadruped import QuadrupedEnv
@@ -32,9 +33,9 @@ from dwqpp.transforms.proprio_noise import ProprioNoise
 from dwqpp.transforms.roll_drop import RollDrop
 from dwqpp.transforms.sensor_bias import SensorBias
 
-POLICY_OUT = ("loc", "scale", "v_hat", "z_p", "z_e", "z_pe", "mu_p", "sigma_p", "mu_pe", "sigma_pe", "o_next_hat",
-              "h_hat", "eps_p", "eps_pe")
-BLIND_OUT = ("loc", "scale", "v_hat", "z_p", "mu_p", "sigma_p", "o_next_hat", "eps_p")
+POLICY_OUT = (keys.LOC, keys.SCALE, keys.V_HAT, keys.Z_P, keys.Z_E, keys.Z_PE, keys.MU_P, keys.SIGMA_P, keys.MU_PE,
+              keys.SIGMA_PE, keys.O_NEXT_HAT, keys.H_HAT, keys.EPS_P, keys.EPS_PE)
+BLIND_OUT = (keys.LOC, keys.SCALE, keys.V_HAT, keys.Z_P, keys.MU_P, keys.SIGMA_P, keys.O_NEXT_HAT, keys.EPS_P)
 
 
 def make_env(cfg: TrainCfg, *, seed: int, terrain: TerrainData | None = None,
@@ -71,21 +72,21 @@ class RolloutNoise(TensorDictModuleBase):
         self.scale = scale                      # 1: z ~ N(mu, sigma) as the paper; 0: the policy reads z = mu
         self.eps_p_dim, self.eps_pe_dim, self.p_boot, self.generator = eps_p_dim, eps_pe_dim, p_boot, generator
         self.in_keys = []
-        self.out_keys = ["eps_p", "boot_mask"] + (["eps_pe"] if eps_pe_dim else [])
+        self.out_keys = [keys.EPS_P, keys.BOOT_MASK] + ([keys.EPS_PE] if eps_pe_dim else [])
         self.deterministic = False
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
         n, dev = td.batch_size[0], self.generator.device                               # the noise lives there
         if self.deterministic:
-            td.set("eps_p", torch.zeros(n, self.eps_p_dim, device=dev))
-            td.set("boot_mask", torch.ones(n, 1, dtype=torch.bool, device=dev))
+            td.set(keys.EPS_P, torch.zeros(n, self.eps_p_dim, device=dev))
+            td.set(keys.BOOT_MASK, torch.ones(n, 1, dtype=torch.bool, device=dev))
             if self.eps_pe_dim:
-                td.set("eps_pe", torch.zeros(n, self.eps_pe_dim, device=dev))
+                td.set(keys.EPS_PE, torch.zeros(n, self.eps_pe_dim, device=dev))
             return td
-        td.set("eps_p", self.scale * torch.randn(n, self.eps_p_dim, generator=self.generator, device=dev))
+        td.set(keys.EPS_P, self.scale * torch.randn(n, self.eps_p_dim, generator=self.generator, device=dev))
         if self.eps_pe_dim:
-            td.set("eps_pe", self.scale * torch.randn(n, self.eps_pe_dim, generator=self.generator, device=dev))
-        td.set("boot_mask", self.p_boot.sample(n, generator=self.generator)[:, None])   # AdaBoot, Eq. 7
+            td.set(keys.EPS_PE, self.scale * torch.randn(n, self.eps_pe_dim, generator=self.generator, device=dev))
+        td.set(keys.BOOT_MASK, self.p_boot.sample(n, generator=self.generator)[:, None])   # AdaBoot, Eq. 7
         return td
 
 
@@ -125,17 +126,17 @@ def make_agent(cfg: TrainCfg, *, seed: int) -> Agent:
     if cfg.blind:
         encoder: nn.Module = DreamWaQEncoder(ctx)
         policy: nn.Module = BlindPolicyModule(encoder, Actor(ctx.z_p, ac))
-        in_keys = [layout.PROPRIO, "proprio_history", layout.BASE_LIN_VEL, "boot_mask", "eps_p"]
+        in_keys = [layout.PROPRIO, keys.PROPRIO_HISTORY, layout.BASE_LIN_VEL, keys.BOOT_MASK, keys.EPS_P]
         out_keys, eps_pe, height_decoder = list(BLIND_OUT), None, None
     else:
         encoder = DreamWaQppEncoder(ctx)
         policy = PolicyModule(encoder, Actor(ctx.z_pe, ac))
-        in_keys = [layout.PROPRIO, "proprio_history", "memory_points", "memory_mask", layout.BASE_LIN_VEL,
-                   "boot_mask", "eps_p", "eps_pe"]
+        in_keys = [layout.PROPRIO, keys.PROPRIO_HISTORY, keys.MEMORY_POINTS, keys.MEMORY_MASK, layout.BASE_LIN_VEL,
+                   keys.BOOT_MASK, keys.EPS_P, keys.EPS_PE]
         out_keys, eps_pe, height_decoder = list(POLICY_OUT), ctx.eps_pe_dim, encoder.height_decoder
     policy.to(dev)
     module = TensorDictModule(policy, in_keys=in_keys, out_keys=out_keys)
-    actor = ProbabilisticActor(module, in_keys=["loc", "scale"], distribution_class=IndependentNormal,
+    actor = ProbabilisticActor(module, in_keys=[keys.LOC, keys.SCALE], distribution_class=IndependentNormal,
                                return_log_prob=True)
     height_encoder = HeightEncoder(G, ctx.z_pe, ctx.height_encoder_hidden).to(dev)
     critic = ValueOperator(PrivilegedCritic(Critic(PRIVILEGED_DIM, ctx.z_pe, ac).to(dev), height_encoder),

@@ -8,6 +8,7 @@ from typing import Annotated
 
 import tyro
 
+from dwqpp import keys
 from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.quadruped import QuadrupedCfg
 from dwqpp.envs.rewards import RewardCfg
@@ -84,7 +85,7 @@ class ObsPipelineCfg:
     sensor_bias: SensorBiasCfg = SensorBiasCfg()
     point_noise: PointNoiseCfg = PointNoiseCfg()
     # Eq. 3 integrates the estimator's velocity v_hat; without a policy (scripted runs) the ground truth
-    memory: MemoryCfg = MemoryCfg(velocity_key="v_hat", fallback_velocity_key="base_lin_vel")
+    memory: MemoryCfg = MemoryCfg(velocity_key=keys.V_HAT, fallback_velocity_key=keys.BASE_LIN_VEL)
     roll_drop: RollDropCfg = RollDropCfg()
 
 

@@ -9,6 +9,7 @@ from pathlib import Path
 import torch
 from torch import nn
 
+from dwqpp import keys
 from dwqpp.envs import layout
 from dwqpp.modules.policy import DeployedBlindPolicy, DeployedPolicy
 from dwqpp.training.build import make_agent
@@ -70,7 +71,7 @@ def contract(cfg: TrainCfg) -> dict:
             "sensor": dataclasses.asdict(s),
             "sensor_pose_in_body": "depth_camera site of the robot MJCF (xyz, wxyz)",
         },
-        "inputs": ["proprio", "proprio_history"] + ([] if cfg.blind else ["memory_points", "memory_mask"]),
+        "inputs": [keys.PROPRIO, keys.PROPRIO_HISTORY] + ([] if cfg.blind else [keys.MEMORY_POINTS, keys.MEMORY_MASK]),
         "output": "action [N, 12]",
     }
 

@@ -24,6 +24,7 @@ from tensordict import TensorDictBase
 from torchrl.objectives.value import GAE
 from tqdm import tqdm
 
+from dwqpp import keys
 from dwqpp.envs import layout
 from dwqpp.objectives.dreamwaqpp_loss import sum_losses
 from dwqpp.objectives.fused_loss import FusedDreamWaQppLoss
@@ -218,7 +219,7 @@ class Trainer(TrainerState):
     def _rollout_stats(self, batch: TensorDictBase) -> dict:
         """Per-iteration diagnostics from the rollout [N, T]; episode returns feed AdaBoot (Eq. 7)."""
         nxt = batch["next"].select("reward", "done", "terminated", layout.COMMAND_KEY, layout.BASE_LIN_VEL,
-                                   "info").cpu()                               # the statistics live on the CPU
+                                   keys.INFO).cpu()                               # the statistics live on the CPU
         reward = nxt["reward"][..., 0]                                        # [N, T]
         done = nxt["done"][..., 0]
         finished, lengths = [], []
@@ -240,15 +241,15 @@ class Trainer(TrainerState):
             "episode_return": float(returns.mean()) if returns is not None else float("nan"),
             "episode_length": float(torch.cat(lengths).mean()) if lengths else float("nan"),
             "track_err_xy": float((cmd - vel).norm(dim=-1).mean()),
-            "terrain_level": float(nxt["info", "terrain_level"].mean()),
+            "terrain_level": float(nxt[keys.INFO, "terrain_level"].mean()),
             "falls": float(falls),
-            "nonfinite_resets": float(nxt["info", "nonfinite_resets"][:, -1].sum()),
+            "nonfinite_resets": float(nxt[keys.INFO, "nonfinite_resets"][:, -1].sum()),
             # share of robots that ever had more terrain boxes in reach than box slots (should stay 0)
-            "box_overflow": float((nxt["info", "box_overflow"][:, -1] > 0).float().mean()),
+            "box_overflow": float((nxt[keys.INFO, "box_overflow"][:, -1] > 0).float().mean()),
             # share of the joint actions of the rollout clamped by env.action_clip (~1e-5 in a healthy run)
-            "action_clipped": float(nxt["info", "action_clipped"].mean()),
+            "action_clipped": float(nxt[keys.INFO, "action_clipped"].mean()),
             # the policy's exploration std, mean over robots, steps and joints (entropy = sum log std + const)
-            "action_std": float(batch["scale"].mean()) if "scale" in batch.keys() else float("nan"),
+            "action_std": float(batch[keys.SCALE].mean()) if keys.SCALE in batch.keys() else float("nan"),
             "_returns": returns,
         }
 

@@ -9,6 +9,7 @@ from tensordict import TensorDictBase
 from torch import Tensor
 from torchrl.data import Composite, Unbounded
 
+from dwqpp import keys
 from dwqpp.envs import layout
 from dwqpp.transforms.base import ObsTransform, reset_rows
 
@@ -19,7 +20,7 @@ class HistoryCfg:
 
     length: int = 5                                  # H
     proprio_key: str = layout.PROPRIO
-    out_key: str = "proprio_history"
+    out_key: str = keys.PROPRIO_HISTORY
 
     def __post_init__(self) -> None:
         if not 1 <= self.length <= 1000:

@@ -17,6 +17,7 @@ from tensordict import TensorDictBase
 from torch import Tensor
 from torchrl.data import Binary, Composite, Unbounded
 
+from dwqpp import keys
 from dwqpp.envs import layout
 from dwqpp.transforms.base import ObsTransform, reset_rows
 from dwqpp.transforms.se3 import quat_to_matrix
@@ -34,9 +35,9 @@ class MemoryCfg:
     points_key: str = layout.POINTS
     mask_key: str = layout.POINTS_MASK
     age_key: str = layout.SCAN_AGE
-    out_points_key: str = "memory_points"
-    out_mask_key: str = "memory_mask"
-    out_age_key: str = "memory_age"
+    out_points_key: str = keys.MEMORY_POINTS
+    out_mask_key: str = keys.MEMORY_MASK
+    out_age_key: str = keys.MEMORY_AGE
 
     def __post_init__(self) -> None:
         if not 1 <= self.num_scans <= 64:
