@@ -27,10 +27,8 @@ from torch import Tensor, nn
 from dwqpp.modules import (
     Actor,
     ActorCriticCfg,
-    BlindPolicyModule,
     ContextCfg,
     Critic,
-    DeployedBlindPolicy,
     DeployedPolicy,
     DreamWaQEncoder,
     DreamWaQppEncoder,
@@ -82,7 +80,7 @@ def make_nets(cfg: ContextCfg, ac: ActorCriticCfg, blind: bool) -> tuple[nn.Modu
     """Policy module, critic and (DreamWaQ++ only) height encoder."""
     critic = Critic(PRIV_DIM, cfg.height_dim, ac)
     if blind:
-        return BlindPolicyModule(DreamWaQEncoder(cfg), Actor(cfg.z_p, ac)), critic, None
+        return PolicyModule(DreamWaQEncoder(cfg), Actor(cfg.z_p, ac)), critic, None
     return PolicyModule(DreamWaQppEncoder(cfg), Actor(cfg.z_pe, ac)), critic, HeightEncoder(cfg.height_dim, cfg.z_pe)
 
 
@@ -101,8 +99,9 @@ def train_step(
         if h_enc is None:
             out = policy(c["proprio"], c["proprio_history"], c["v_true"], c["boot_mask"])
         else:
-            out = policy(c["proprio"], c["proprio_history"], c["memory_points"], c["memory_mask"], c["v_true"],
-                         c["boot_mask"], extero_features=c.get("extero_features"))  # fmt: skip
+            out = policy(c["proprio"], c["proprio_history"], c["v_true"], c["boot_mask"],
+                         memory_points=c["memory_points"], memory_mask=c["memory_mask"],
+                         extero_features=c.get("extero_features"))  # fmt: skip
         logp = torch.distributions.Normal(out.loc, out.scale).log_prob(c["action"]).sum(-1)
         loss = -(logp * c["adv"]).mean() + critic(c["privileged"], c["height_scan"]).pow(2).mean()
         loss = loss + (out.v_hat - c["v_true"]).pow(2).mean() + (out.o_next_hat - c["o_next"]).pow(2).mean()
@@ -119,9 +118,8 @@ def rollout_step(policy: nn.Module, b: dict[str, Tensor], blind: bool) -> None:
         if blind:
             policy(b["proprio"], b["proprio_history"], b["v_true"], b["boot_mask"])
         else:
-            policy(
-                b["proprio"], b["proprio_history"], b["memory_points"], b["memory_mask"], b["v_true"], b["boot_mask"]
-            )
+            policy(b["proprio"], b["proprio_history"], b["v_true"], b["boot_mask"], memory_points=b["memory_points"],
+                   memory_mask=b["memory_mask"])
 
 
 def measure(
@@ -172,7 +170,7 @@ def deployed_latency(args: argparse.Namespace, gen: torch.Generator) -> None:
     for name, cfg, blind in rows:
         b = inputs(1, cfg, args.points_per_scan * args.scans, gen)
         if blind:
-            net: nn.Module = DeployedBlindPolicy(DreamWaQEncoder(cfg), Actor(cfg.z_p, ac)).eval()
+            net: nn.Module = DeployedPolicy(DreamWaQEncoder(cfg), Actor(cfg.z_p, ac)).eval()
             ex: tuple[Tensor, ...] = (b["proprio"], b["proprio_history"])
         else:
             net = DeployedPolicy(DreamWaQppEncoder(cfg), Actor(cfg.z_pe, ac)).eval()

@@ -16,9 +16,7 @@ from dwqpp.modules.mixer import Mixer, MixerBlock
 from dwqpp.modules.mlp import MLP
 from dwqpp.modules.point_encoder import PointEncoder, confidence_filter, masked_max_pool, masked_mean_std
 from dwqpp.modules.policy import (
-    BlindPolicyModule,
     BlindPolicyOutput,
-    DeployedBlindPolicy,
     DeployedPolicy,
     PolicyModule,
     PolicyOutput,
@@ -28,8 +26,8 @@ from dwqpp.modules.proprio_encoder import ProprioEncoder, ProprioOutput
 from dwqpp.modules.reparam import GaussianHead, constrained_reparameterize, sample_eps
 
 __all__ = [
-    "MLP", "VARIANTS", "Actor", "ActorCriticCfg", "BlindPolicyModule", "BlindPolicyOutput", "ContextCfg",
-    "ContextOutput", "Critic", "DeployedBlindPolicy", "DeployedPolicy", "DreamWaQEncoder", "DreamWaQppEncoder",
+    "MLP", "VARIANTS", "Actor", "ActorCriticCfg", "BlindPolicyOutput", "ContextCfg",
+    "ContextOutput", "Critic", "DeployedPolicy", "DreamWaQEncoder", "DreamWaQppEncoder",
     "GaussianHead", "HeightDecoder", "HeightEncoder", "ImplicitMemoryEncoder", "Mixer", "MixerBlock",
     "MultiModalMixer", "PointEncoder", "PolicyModule", "PolicyOutput", "ProprioEncoder", "ProprioOutput",
     "bootstrap_velocity", "concat_latents", "confidence_filter", "constrained_reparameterize", "cpu_context_cfg",

@@ -1,4 +1,5 @@
-"""Encoder + actor compositions: the training-time policy (wrapped by the recipe) and the deployed one (export).
+"""Encoder + actor: the training-time policy (wrapped by the recipe) and the deployed one (export), one class each;
+the blind DreamWaQ variant is the same class over a :class:`DreamWaQEncoder` (no exteroceptive inputs or outputs).
 
 Training (DreamWaQ++ Sec. Estimation Loss, AdaBoot Eq. 7): the actor reads v = v_hat.detach() where ``boot_mask``
 and the ground truth elsewhere, so the PPO loss never trains the velocity head (Eq. 6 does). z^p, z^e, z^pe keep
@@ -13,6 +14,7 @@ from typing import NamedTuple
 import torch
 from torch import Tensor, nn
 
+from dwqpp import keys
 from dwqpp.modules.actor_critic import Actor
 from dwqpp.modules.context import DreamWaQEncoder, DreamWaQppEncoder
 
@@ -41,67 +43,8 @@ class PolicyOutput(NamedTuple):
     eps_pe: Tensor  # [N, eps_pe_dim]
 
 
-class PolicyModule(nn.Module):
-    """DreamWaQ++ policy: encoder + actor, with AdaBoot velocity selection (DreamWaQ++ Eq. 1, 5, 7).
-
-    Args:
-        encoder: :class:`DreamWaQppEncoder`.
-        actor: :class:`Actor` with ``latent_dim == encoder.cfg.z_pe``.
-    """
-
-    def __init__(self, encoder: DreamWaQppEncoder, actor: Actor) -> None:
-        super().__init__()
-        if actor.latent_dim != encoder.cfg.z_pe:
-            raise ValueError(f"actor latent_dim {actor.latent_dim} != encoder z_pe {encoder.cfg.z_pe}")
-        self.encoder, self.actor = encoder, actor
-
-    def forward(
-        self,
-        proprio: Tensor,
-        proprio_history: Tensor,
-        memory_points: Tensor | None,
-        memory_mask: Tensor | None,
-        v_true: Tensor,
-        boot_mask: Tensor,
-        eps_p: Tensor | None = None,
-        eps_pe: Tensor | None = None,
-        memory_age: Tensor | None = None,
-        deterministic: bool = False,
-        generator: torch.Generator | None = None,
-        extero_features: Tensor | None = None,
-    ) -> PolicyOutput:
-        """Act.
-
-        Args:
-            proprio: o^p_t [N, 45].
-            proprio_history: [N, H, 45].
-            memory_points: [N, K*P, 3] (``None`` only with ``extero_features``).
-            memory_mask: [N, K*P] bool (likewise).
-            v_true: ground-truth body velocity [N, 3] (same scaling as v_hat).
-            boot_mask: [N, 1] bool, True: the actor reads v_hat (detached).
-            eps_p: noise for z^p [N, 32] (``None``: drawn and returned).
-            eps_pe: noise for z^pe [N, eps_pe_dim] (``None``: drawn and returned).
-            memory_age: [N, K*P] per-point age, if the encoder uses it.
-            deterministic: latents = means.
-            generator: RNG for drawn noise.
-            extero_features: pooled PointNet features [N, F] stored at rollout time (``encoder.encode_memory``);
-                skips the PointNet (see :meth:`DreamWaQppEncoder.forward`).
-
-        Returns:
-            :class:`PolicyOutput` (a TensorDictModule's ``out_keys`` must name all ``PolicyOutput._fields``).
-        """
-        c = self.encoder(
-            proprio_history, memory_points, memory_mask, memory_age, eps_p, eps_pe, deterministic, generator,
-            extero_features,
-        )  # fmt: skip
-        v = bootstrap_velocity(c.v_hat, v_true, boot_mask)  # [N, 3]
-        loc = self.actor(proprio, v, c.z_pe)  # [N, 12]
-        return PolicyOutput(loc, self.actor.scale(loc), c.v_hat, c.z_p, c.z_e, c.z_pe, c.mu_p, c.sigma_p, c.mu_pe,
-                            c.sigma_pe, c.o_next_hat, c.h_hat, c.eps_p, c.eps_pe)  # fmt: skip
-
-
 class BlindPolicyOutput(NamedTuple):
-    """:class:`BlindPolicyModule` outputs (DreamWaQ)."""
+    """:class:`PolicyModule` outputs over a :class:`DreamWaQEncoder` (blind DreamWaQ)."""
 
     loc: Tensor  # [N, 12]
     scale: Tensor  # [N, 12]
@@ -113,14 +56,34 @@ class BlindPolicyOutput(NamedTuple):
     eps_p: Tensor  # [N, 32]
 
 
-class BlindPolicyModule(nn.Module):
-    """Blind DreamWaQ policy: CENet + actor reading (o^p_t, v, z^p) (DreamWaQ; DreamWaQ++ Eq. 7)."""
+# TensorDict keys of the policy's inputs, in :meth:`PolicyModule.forward`'s order (the blind variant: the first five)
+IN_KEYS = (keys.PROPRIO, keys.PROPRIO_HISTORY, keys.BASE_LIN_VEL, keys.BOOT_MASK, keys.EPS_P, keys.MEMORY_POINTS,
+           keys.MEMORY_MASK, keys.EPS_PE)
+BLIND_IN_KEYS = IN_KEYS[:5]
 
-    def __init__(self, encoder: DreamWaQEncoder, actor: Actor) -> None:
+
+class PolicyModule(nn.Module):
+    """The policy: encoder + actor with AdaBoot velocity selection (DreamWaQ++ Eq. 1, 5, 7).
+
+    Over a :class:`DreamWaQppEncoder` it reads the exteroceptive memory and returns a :class:`PolicyOutput`; over a
+    :class:`DreamWaQEncoder` (``blind``, the DreamWaQ baseline) it reads proprioception only and returns a
+    :class:`BlindPolicyOutput`. ``in_keys`` / ``out_keys`` name the TensorDict keys of its inputs and outputs.
+
+    Args:
+        encoder: :class:`DreamWaQppEncoder` or :class:`DreamWaQEncoder`.
+        actor: :class:`Actor` with ``latent_dim`` the encoder's z^pe (blind: z^p).
+    """
+
+    def __init__(self, encoder: DreamWaQppEncoder | DreamWaQEncoder, actor: Actor) -> None:
         super().__init__()
-        if actor.latent_dim != encoder.cfg.z_p:
-            raise ValueError(f"actor latent_dim {actor.latent_dim} != encoder z_p {encoder.cfg.z_p}")
+        self.blind = isinstance(encoder, DreamWaQEncoder)
+        latent = encoder.cfg.z_p if self.blind else encoder.cfg.z_pe
+        if actor.latent_dim != latent:
+            raise ValueError(f"actor latent_dim {actor.latent_dim} != encoder {'z_p' if self.blind else 'z_pe'} "
+                             f"{latent}")
         self.encoder, self.actor = encoder, actor
+        self.in_keys = list(BLIND_IN_KEYS if self.blind else IN_KEYS)
+        self.out_keys = list((BlindPolicyOutput if self.blind else PolicyOutput)._fields)
 
     def forward(
         self,
@@ -129,19 +92,56 @@ class BlindPolicyModule(nn.Module):
         v_true: Tensor,
         boot_mask: Tensor,
         eps_p: Tensor | None = None,
+        memory_points: Tensor | None = None,
+        memory_mask: Tensor | None = None,
+        eps_pe: Tensor | None = None,
+        memory_age: Tensor | None = None,
         deterministic: bool = False,
         generator: torch.Generator | None = None,
-    ) -> BlindPolicyOutput:
-        """Same as :meth:`PolicyModule.forward` without the exteroceptive inputs and outputs."""
-        c = self.encoder(proprio_history, eps_p, deterministic, generator)
-        loc = self.actor(proprio, bootstrap_velocity(c.v_hat, v_true, boot_mask), c.z_p)  # [N, 12]
-        return BlindPolicyOutput(loc, self.actor.scale(loc), c.v_hat, c.z_p, c.mu_p, c.sigma_p, c.o_next_hat, c.eps_p)
+        extero_features: Tensor | None = None,
+    ) -> PolicyOutput | BlindPolicyOutput:
+        """Act.
+
+        Args:
+            proprio: o^p_t [N, 45].
+            proprio_history: [N, H, 45].
+            v_true: ground-truth body velocity [N, 3] (same scaling as v_hat).
+            boot_mask: [N, 1] bool, True: the actor reads v_hat (detached).
+            eps_p: noise for z^p [N, 32] (``None``: drawn and returned).
+            memory_points: [N, K*P, 3] (not blind; ``None`` only with ``extero_features``).
+            memory_mask: [N, K*P] bool (likewise).
+            eps_pe: noise for z^pe [N, eps_pe_dim] (``None``: drawn and returned).
+            memory_age: [N, K*P] per-point age, if the encoder uses it.
+            deterministic: latents = means.
+            generator: RNG for drawn noise.
+            extero_features: pooled PointNet features [N, F] stored at rollout time (``encoder.encode_memory``);
+                skips the PointNet (see :meth:`DreamWaQppEncoder.forward`).
+
+        Returns:
+            :class:`PolicyOutput` (blind: :class:`BlindPolicyOutput`), in ``out_keys`` order.
+        """
+        if isinstance(self.encoder, DreamWaQEncoder):
+            b = self.encoder(proprio_history, eps_p, deterministic, generator)
+            loc = self.actor(proprio, bootstrap_velocity(b.v_hat, v_true, boot_mask), b.z_p)  # [N, 12]
+            return BlindPolicyOutput(loc, self.actor.scale(loc), b.v_hat, b.z_p, b.mu_p, b.sigma_p, b.o_next_hat,
+                                     b.eps_p)
+        c = self.encoder(
+            proprio_history, memory_points, memory_mask, memory_age, eps_p, eps_pe, deterministic, generator,
+            extero_features,
+        )  # fmt: skip
+        v = bootstrap_velocity(c.v_hat, v_true, boot_mask)  # [N, 3]
+        loc = self.actor(proprio, v, c.z_pe)  # [N, 12]
+        return PolicyOutput(loc, self.actor.scale(loc), c.v_hat, c.z_p, c.z_e, c.z_pe, c.mu_p, c.sigma_p, c.mu_pe,
+                            c.sigma_pe, c.o_next_hat, c.h_hat, c.eps_p, c.eps_pe)  # fmt: skip
 
 
 class DeployedPolicy(nn.Module):
-    """Deployment path: deterministic z^pe, v = v_hat -> action mean [N, 12]; for torch.jit.trace / ONNX export."""
+    """Deployment path: deterministic latents, v = v_hat -> action mean [N, 12]; for torch.jit.trace / ONNX export.
 
-    def __init__(self, encoder: DreamWaQppEncoder, actor: Actor) -> None:
+    Over a :class:`DreamWaQEncoder` (blind) it takes (proprio, proprio_history) only.
+    """
+
+    def __init__(self, encoder: DreamWaQppEncoder | DreamWaQEncoder, actor: Actor) -> None:
         super().__init__()
         self.encoder, self.actor = encoder, actor
 
@@ -149,23 +149,13 @@ class DeployedPolicy(nn.Module):
         self,
         proprio: Tensor,
         proprio_history: Tensor,
-        memory_points: Tensor,
-        memory_mask: Tensor,
+        memory_points: Tensor | None = None,
+        memory_mask: Tensor | None = None,
         memory_age: Tensor | None = None,
     ) -> Tensor:
         """proprio [N, 45], proprio_history [N, H, 45], memory_points [N, K*P, 3], memory_mask [N, K*P] -> [N, 12]."""
+        if isinstance(self.encoder, DreamWaQEncoder):
+            b = self.encoder(proprio_history, deterministic=True)
+            return self.actor(proprio, b.v_hat, b.z_p)
         c = self.encoder(proprio_history, memory_points, memory_mask, memory_age, deterministic=True)
         return self.actor(proprio, c.v_hat, c.z_pe)
-
-
-class DeployedBlindPolicy(nn.Module):
-    """Blind DreamWaQ deployment path: deterministic z^p, v = v_hat -> action mean [N, 12]."""
-
-    def __init__(self, encoder: DreamWaQEncoder, actor: Actor) -> None:
-        super().__init__()
-        self.encoder, self.actor = encoder, actor
-
-    def forward(self, proprio: Tensor, proprio_history: Tensor) -> Tensor:
-        """proprio [N, 45], proprio_history [N, H, 45] -> [N, 12]."""
-        c = self.encoder(proprio_history, deterministic=True)
-        return self.actor(proprio, c.v_hat, c.z_p)

@@ -20,7 +20,7 @@ from dwqpp.envs.terrain import TerrainData
 from dwqpp.modules.actor_critic import Actor, Critic
 from dwqpp.modules.context import DreamWaQEncoder, DreamWaQppEncoder
 from dwqpp.modules.fusion import HeightEncoder
-from dwqpp.modules.policy import BlindPolicyModule, PolicyModule
+from dwqpp.modules.policy import PolicyModule
 from dwqpp.objectives.adaboot import AdaBoot
 from dwqpp.objectives.dreamwaqpp_loss import DreamWaQppLoss
 from dwqpp.training.config import TrainCfg
@@ -32,10 +32,6 @@ from dwqpp.transforms.point_noise import PointNoise
 from dwqpp.transforms.proprio_noise import ProprioNoise
 from dwqpp.transforms.roll_drop import RollDrop
 from dwqpp.transforms.sensor_bias import SensorBias
-
-POLICY_OUT = (keys.LOC, keys.SCALE, keys.V_HAT, keys.Z_P, keys.Z_E, keys.Z_PE, keys.MU_P, keys.SIGMA_P, keys.MU_PE,
-              keys.SIGMA_PE, keys.O_NEXT_HAT, keys.H_HAT, keys.EPS_P, keys.EPS_PE)
-BLIND_OUT = (keys.LOC, keys.SCALE, keys.V_HAT, keys.Z_P, keys.MU_P, keys.SIGMA_P, keys.O_NEXT_HAT, keys.EPS_P)
 
 
 def make_env(cfg: TrainCfg, *, seed: int, terrain: TerrainData | None = None,
@@ -111,7 +107,7 @@ class Agent:
     critic: ValueOperator
     loss: DreamWaQppLoss
     encoder: nn.Module
-    policy_module: nn.Module
+    policy_module: PolicyModule
 
 
 def make_agent(cfg: TrainCfg, *, seed: int) -> Agent:
@@ -123,19 +119,12 @@ def make_agent(cfg: TrainCfg, *, seed: int) -> Agent:
     dev = cfg.env.device
     ctx, ac = cfg.context, cfg.actor_critic
     G = cfg.env.height_scan.num_points
-    if cfg.blind:
-        encoder: nn.Module = DreamWaQEncoder(ctx)
-        policy: nn.Module = BlindPolicyModule(encoder, Actor(ctx.z_p, ac))
-        in_keys = [layout.PROPRIO, keys.PROPRIO_HISTORY, layout.BASE_LIN_VEL, keys.BOOT_MASK, keys.EPS_P]
-        out_keys, eps_pe, height_decoder = list(BLIND_OUT), None, None
-    else:
-        encoder = DreamWaQppEncoder(ctx)
-        policy = PolicyModule(encoder, Actor(ctx.z_pe, ac))
-        in_keys = [layout.PROPRIO, keys.PROPRIO_HISTORY, keys.MEMORY_POINTS, keys.MEMORY_MASK, layout.BASE_LIN_VEL,
-                   keys.BOOT_MASK, keys.EPS_P, keys.EPS_PE]
-        out_keys, eps_pe, height_decoder = list(POLICY_OUT), ctx.eps_pe_dim, encoder.height_decoder
+    encoder = DreamWaQEncoder(ctx) if cfg.blind else DreamWaQppEncoder(ctx)
+    policy = PolicyModule(encoder, Actor(ctx.z_p if cfg.blind else ctx.z_pe, ac))
+    eps_pe = None if isinstance(encoder, DreamWaQEncoder) else ctx.eps_pe_dim
+    height_decoder = None if isinstance(encoder, DreamWaQEncoder) else encoder.height_decoder
     policy.to(dev)
-    module = TensorDictModule(policy, in_keys=in_keys, out_keys=out_keys)
+    module = TensorDictModule(policy, in_keys=policy.in_keys, out_keys=policy.out_keys)
     actor = ProbabilisticActor(module, in_keys=[keys.LOC, keys.SCALE], distribution_class=IndependentNormal,
                                return_log_prob=True)
     height_encoder = HeightEncoder(G, ctx.z_pe, ctx.height_encoder_hidden).to(dev)

@@ -11,7 +11,7 @@ from torch import nn
 
 from dwqpp import keys
 from dwqpp.envs import layout
-from dwqpp.modules.policy import DeployedBlindPolicy, DeployedPolicy
+from dwqpp.modules.policy import DeployedPolicy
 from dwqpp.training.build import make_agent
 from dwqpp.training.config import TrainCfg
 
@@ -21,8 +21,7 @@ def deployed_policy(cfg: TrainCfg, model_state: dict) -> nn.Module:
     agent = make_agent(cfg, seed=cfg.seed)
     agent.loss.load_state_dict(model_state)
     pm = agent.policy_module
-    net = DeployedBlindPolicy(pm.encoder, pm.actor) if cfg.blind else DeployedPolicy(pm.encoder, pm.actor)
-    return net.eval()
+    return DeployedPolicy(pm.encoder, pm.actor).eval()
 
 
 def example_inputs(cfg: TrainCfg, batch: int = 1, *, generator: torch.Generator | None = None) -> tuple:

@@ -13,9 +13,7 @@ from torch import Tensor
 from dwqpp.modules import (
     Actor,
     ActorCriticCfg,
-    BlindPolicyModule,
     Critic,
-    DeployedBlindPolicy,
     DeployedPolicy,
     DreamWaQEncoder,
     DreamWaQppEncoder,
@@ -125,13 +123,13 @@ def test_policy_outputs_and_noise_roundtrip() -> None:
 def test_blind_policy() -> None:
     torch.manual_seed(0)
     enc = DreamWaQEncoder(tiny())
-    policy = BlindPolicyModule(enc, Actor(32, AC))
+    policy = PolicyModule(enc, Actor(32, AC))
     b = policy_inputs()
     out = policy(b["proprio"], b["proprio_history"], b["v_true"], torch.ones(6, 1, dtype=torch.bool))
     assert out.loc.shape == (6, 12) and out.z_p.shape == (6, 32)
     torch.distributions.Normal(out.loc, out.scale).log_prob(torch.zeros(6, 12)).sum().backward()
     assert all(p.grad is None for p in enc.proprio.velocity_head.parameters())
-    deployed = DeployedBlindPolicy(enc, policy.actor).eval()
+    deployed = DeployedPolicy(enc, policy.actor).eval()
     det = enc(b["proprio_history"], deterministic=True)
     torch.testing.assert_close(
         deployed(b["proprio"], b["proprio_history"]), policy.actor(b["proprio"], det.v_hat, det.z_p)

@@ -12,7 +12,7 @@ from torchrl.modules.distributions import IndependentNormal
 from dwqpp.modules.actor_critic import Actor, ActorCriticCfg, Critic
 from dwqpp.modules.context import ContextCfg, DreamWaQEncoder, DreamWaQppEncoder
 from dwqpp.modules.fusion import HeightEncoder
-from dwqpp.modules.policy import BlindPolicyModule, PolicyModule
+from dwqpp.modules.policy import PolicyModule
 from dwqpp.objectives.dreamwaqpp_loss import DreamWaQppLoss, DreamWaQppLossCfg, dreamwaq_loss_cfg, sum_losses
 
 N, H, D, KP, PRIV, G = 16, 5, 45, 40, 20, 187
@@ -30,15 +30,15 @@ def _build(cfg: DreamWaQppLossCfg, blind: bool = False) -> tuple[DreamWaQppLoss,
     torch.manual_seed(0)  # test-only: network initialisation
     if blind:
         enc = DreamWaQEncoder(TINY)
-        policy = BlindPolicyModule(enc, Actor(TINY.z_p, AC))
+        policy = PolicyModule(enc, Actor(TINY.z_p, AC))
         in_keys = ["proprio", "proprio_history", "base_lin_vel", "boot_mask", "eps_p"]
         out_keys = ["loc", "scale", "v_hat", "z_p", "mu_p", "sigma_p", "o_next_hat", "eps_p"]
         height_decoder = None
     else:
         enc = DreamWaQppEncoder(TINY)
         policy = PolicyModule(enc, Actor(TINY.z_pe, AC))
-        in_keys = ["proprio", "proprio_history", "memory_points", "memory_mask", "base_lin_vel", "boot_mask",
-                   "eps_p", "eps_pe"]  # fmt: skip
+        in_keys = ["proprio", "proprio_history", "base_lin_vel", "boot_mask", "eps_p", "memory_points",
+                   "memory_mask", "eps_pe"]  # fmt: skip
         out_keys = list(LATENT_KEYS)
         height_decoder = enc.height_decoder
     module = TensorDictModule(policy, in_keys=in_keys, out_keys=out_keys)
