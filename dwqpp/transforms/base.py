@@ -92,10 +92,22 @@ class ObsTransform(Transform):
         dt = getattr(getattr(parent, "base_env", None), "dt", None) if parent is not None else None
         return float(dt) if isinstance(dt, (int, float)) else None
 
-    def _state_ready(self, buf: Tensor, n: int, rows: Tensor) -> bool:
-        """True when buffer ``buf`` holds ``n`` rows; False when it must be (re)allocated, which needs a full reset."""
-        if buf.shape[0] == n:
-            return True
+    def register_state(self, *names: str, dtype: torch.dtype = torch.float32) -> None:
+        """Per-robot state buffers, empty until the first reset allocates them (their row count is the batch's)."""
+        for name in names:
+            self.register_buffer(name, torch.zeros(0, dtype=dtype))
+
+    def rows_to_reset(self, tensordict: TensorDictBase, ref: Tensor, state: Tensor) -> tuple[Tensor, bool]:
+        """(rows being reset [N] bool, whether the state must be allocated now) at a reset.
+
+        ``ref`` [N, ...] is an input of the reset (it gives N and the device); ``state`` one of the transform's
+        buffers. Allocation is due when ``state`` does not hold N rows, which needs a reset of all N rows (the
+        first one): a partial first reset raises.
+        """
+        n = ref.shape[0]
+        rows = reset_rows(tensordict, n, ref.device)
+        if state.shape[0] == n:
+            return rows, False
         if not bool(rows.all()):
             raise RuntimeError(f"{type(self).__name__}: the first reset must cover all {n} rows (state not allocated)")
-        return False
+        return rows, True

@@ -17,7 +17,7 @@ from torch import Tensor
 from torchrl.data import Composite
 
 from dwqpp.envs import layout
-from dwqpp.transforms.base import ObsTransform, reset_rows
+from dwqpp.transforms.base import ObsTransform
 
 _NEWEST = ((layout.COMMAND.start, layout.COMMAND.stop), (layout.LAST_ACTION.start, layout.LAST_ACTION.stop))
 
@@ -82,7 +82,7 @@ class ProprioDelay(ObsTransform):
         super().__init__([cfg.substeps_key], [cfg.proprio_key], enabled=cfg.enabled, in_eval=cfg.in_eval,
                          generator=generator)
         self.cfg = cfg
-        self.register_buffer("d", torch.zeros(0, dtype=torch.long))
+        self.register_state("d", dtype=torch.long)
 
     def _sample(self, n: int, device: torch.device) -> Tensor:
         c = self.cfg
@@ -100,8 +100,8 @@ class ProprioDelay(ObsTransform):
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         sub = self.need(tensordict_reset, self.cfg.substeps_key)
         n = sub.shape[0]
-        rows = reset_rows(tensordict, n, sub.device)
-        if not self._state_ready(self.d, n, rows):                         # the first reset: check the env
+        rows, first = self.rows_to_reset(tensordict, sub, self.d)
+        if first:                         # the first reset: check the env
             self._check_env(sub)
             self.d = torch.zeros(n, dtype=torch.long, device=sub.device)
         self.d = torch.where(rows, self._sample(n, sub.device), self.d)

@@ -22,7 +22,7 @@ from torch import Tensor
 from torchrl.data import Composite
 
 from dwqpp.envs import layout
-from dwqpp.transforms.base import ObsTransform, rand, reset_rows, uniform
+from dwqpp.transforms.base import ObsTransform, rand, uniform
 from dwqpp.transforms.sensor_bias import apply_extrinsic_error, sample_extrinsic_error
 
 MODES = ("white_noise", "missing", "frozen", "calibration")
@@ -74,9 +74,8 @@ class ExteroFailure(ObsTransform):
         super().__init__([*keys, c.time_key, c.sensor_pose_key], keys, enabled=c.enabled, in_eval=True,
                          generator=generator)
         self.cfg = cfg
-        for name in ("failing", "steps", "r_err", "t_err", "frozen_points", "frozen_mask", "frozen_age",
-                     "frozen_time"):
-            self.register_buffer(name, torch.zeros(0))
+        self.register_state("failing", "steps", "r_err", "t_err", "frozen_points", "frozen_mask", "frozen_age",
+                            "frozen_time")
 
     def _freeze(self, td: TensorDictBase, rows: Tensor) -> None:
         """Capture the scan of ``rows`` (the last one the detached camera delivered)."""
@@ -120,8 +119,8 @@ class ExteroFailure(ObsTransform):
         c = self.cfg
         pts = self.need(tensordict_reset, c.points_key)                            # [N, P, 3]
         n = pts.shape[0]
-        rows = reset_rows(tensordict, n, pts.device)
-        if not self._state_ready(self.failing, n, rows):
+        rows, first = self.rows_to_reset(tensordict, pts, self.failing)
+        if first:
             self.failing = torch.zeros(n, dtype=torch.bool, device=pts.device)
             self.steps = torch.zeros(n, dtype=torch.long, device=pts.device)
             self.r_err, self.t_err = pts.new_zeros(n, 3, 3), pts.new_zeros(n, 3)

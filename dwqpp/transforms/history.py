@@ -11,7 +11,7 @@ from torchrl.data import Composite, Unbounded
 
 from dwqpp import keys
 from dwqpp.envs import layout
-from dwqpp.transforms.base import ObsTransform, reset_rows
+from dwqpp.transforms.base import ObsTransform
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -43,13 +43,13 @@ class ProprioHistory(ObsTransform):
     def __init__(self, cfg: HistoryCfg = HistoryCfg()) -> None:
         super().__init__([cfg.proprio_key], [cfg.out_key])
         self.cfg = cfg
-        self.register_buffer("hist", torch.zeros(0))
+        self.register_state("hist")
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         o_t = self.need(tensordict_reset, self.cfg.proprio_key)                   # [N, D]
         n = o_t.shape[0]
-        rows = reset_rows(tensordict, n, o_t.device)
-        if not self._state_ready(self.hist, n, rows):
+        rows, first = self.rows_to_reset(tensordict, o_t, self.hist)
+        if first:
             self.hist = o_t.new_zeros(n, self.cfg.length, o_t.shape[-1])
         self.hist = refill_history(self.hist, o_t, rows)
         return tensordict_reset.set(self.cfg.out_key, self.hist.clone())

@@ -19,7 +19,7 @@ from torchrl.data import Binary, Composite, Unbounded
 
 from dwqpp import keys
 from dwqpp.envs import layout
-from dwqpp.transforms.base import ObsTransform, reset_rows
+from dwqpp.transforms.base import ObsTransform
 from dwqpp.transforms.se3 import quat_to_matrix
 
 
@@ -170,8 +170,7 @@ class ExteroceptiveMemory(ObsTransform):
             out_keys=[cfg.out_points_key, cfg.out_mask_key, cfg.out_age_key],
         )
         self.cfg = cfg
-        for name in MemoryState._fields:
-            self.register_buffer(name, torch.zeros(0))
+        self.register_state(*MemoryState._fields)
 
     @property
     def state(self) -> MemoryState:
@@ -192,8 +191,8 @@ class ExteroceptiveMemory(ObsTransform):
         c = self.cfg
         points = self.need(tensordict_reset, c.points_key)                        # [N, P, 3]
         n, P = points.shape[:2]
-        rows = reset_rows(tensordict, n, points.device)
-        if not self._state_ready(self.scans, n, rows):                     # the first reset: check the env
+        rows, first = self.rows_to_reset(tensordict, points, self.scans)
+        if first:                     # the first reset: check the env
             self._check_env(points, self.need(tensordict_reset, c.quat_key))
             self._store(memory_init(n, c.num_scans, P, like=points))
         self._store(memory_reset(self.state, rows, points, self.need(tensordict_reset, c.mask_key),

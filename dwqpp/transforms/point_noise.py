@@ -17,7 +17,7 @@ from torch import Tensor
 from torchrl.data import Composite
 
 from dwqpp.envs import layout
-from dwqpp.transforms.base import ObsTransform, rand, reset_rows, uniform
+from dwqpp.transforms.base import ObsTransform, rand, uniform
 
 _LEVELS = ((0.0, 0.03), (0.03, 0.1), (0.1, 0.3))
 
@@ -69,9 +69,8 @@ class PointNoise(ObsTransform):
         super().__init__([cfg.points_key, cfg.mask_key, cfg.age_key], [cfg.points_key], enabled=cfg.enabled,
                          in_eval=cfg.in_eval, generator=generator)
         self.cfg = cfg
-        self.register_buffer("level", torch.zeros(0, dtype=torch.long))
-        self.register_buffer("amplitude", torch.zeros(0))
-        self.register_buffer("eps", torch.zeros(0))
+        self.register_state("level", dtype=torch.long)
+        self.register_state("amplitude", "eps")
 
     def _redraw(self, rows: Tensor) -> None:
         idx = rows.nonzero().squeeze(-1)
@@ -89,8 +88,8 @@ class PointNoise(ObsTransform):
         c = self.cfg
         points = self.need(tensordict_reset, c.points_key)                        # [N, P, 3]
         n = points.shape[0]
-        rows = reset_rows(tensordict, n, points.device)
-        if not self._state_ready(self.eps, n, rows):
+        rows, first = self.rows_to_reset(tensordict, points, self.eps)
+        if first:
             self.level = torch.zeros(n, dtype=torch.long, device=points.device)
             self.amplitude = points.new_zeros(n)
             self.eps = torch.zeros_like(points)

@@ -15,7 +15,7 @@ from torch import Tensor
 from torchrl.data import Composite
 
 from dwqpp.envs import layout
-from dwqpp.transforms.base import ObsTransform, reset_rows, uniform
+from dwqpp.transforms.base import ObsTransform, uniform
 from dwqpp.transforms.se3 import quat_to_matrix, rpy_to_matrix, transform_points
 
 
@@ -72,8 +72,7 @@ class SensorBias(ObsTransform):
         super().__init__([cfg.points_key, cfg.mask_key, cfg.sensor_pose_key], [cfg.points_key], enabled=cfg.enabled,
                          in_eval=cfg.in_eval, generator=generator)
         self.cfg = cfg
-        self.register_buffer("r_err", torch.zeros(0))
-        self.register_buffer("t_err", torch.zeros(0))
+        self.register_state("r_err", "t_err")
 
     def _process(self, td: TensorDictBase) -> TensorDictBase:
         if self.active:
@@ -85,8 +84,8 @@ class SensorBias(ObsTransform):
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:
         points = self.need(tensordict_reset, self.cfg.points_key)                 # [N, P, 3]
         n = points.shape[0]
-        rows = reset_rows(tensordict, n, points.device)
-        if not self._state_ready(self.r_err, n, rows):
+        rows, first = self.rows_to_reset(tensordict, points, self.r_err)
+        if first:
             self.r_err = torch.eye(3, dtype=points.dtype, device=points.device).expand(n, 3, 3).clone()
             self.t_err = points.new_zeros(n, 3)
         idx = rows.nonzero().squeeze(-1)
