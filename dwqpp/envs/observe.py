@@ -74,7 +74,8 @@ class Observer:
                 layout.SCAN_TIME: task.scan_time[r].clone(),
             }
         td = TensorDict(out, batch_size=[N])
-        if not all_finite(*(val for val in td.values(True, True) if val.is_floating_point())):
+        floats = [val for val in td.values(True, True) if isinstance(val, Tensor) and val.is_floating_point()]
+        if not all_finite(*floats):
             for key, val in td.items(True, True):
                 if val.is_floating_point() and not torch.isfinite(val).all():   # never reaches a reward or a loss
                     td.set(key, torch.nan_to_num(val, nan=0.0, posinf=0.0, neginf=0.0))

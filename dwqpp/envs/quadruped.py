@@ -62,32 +62,32 @@ class QuadrupedEnv(EnvBase):
         P, G = self.cfg.sensor.num_points, self.cfg.height_scan.num_points
         D = layout.PROPRIO_DIM
         obs = {
-            layout.PROPRIO: Unbounded((N, D)),
-            layout.PROPRIO_SUBSTEPS: Unbounded((N, S, D)),
-            layout.IMU_QUAT: Unbounded((N, 4)),
-            layout.BASE_LIN_VEL: Unbounded((N, 3)),
-            layout.PRIVILEGED: Unbounded((N, PRIVILEGED_DIM)),
-            layout.HEIGHT_SCAN: Unbounded((N, G)),
-            layout.COMMAND_KEY: Unbounded((N, 3)),
-            keys.INFO: Composite({k: Unbounded((N,)) for k in INFO_KEYS}, shape=(N,)),
+            layout.PROPRIO: Unbounded(_size(N, D)),
+            layout.PROPRIO_SUBSTEPS: Unbounded(_size(N, S, D)),
+            layout.IMU_QUAT: Unbounded(_size(N, 4)),
+            layout.BASE_LIN_VEL: Unbounded(_size(N, 3)),
+            layout.PRIVILEGED: Unbounded(_size(N, PRIVILEGED_DIM)),
+            layout.HEIGHT_SCAN: Unbounded(_size(N, G)),
+            layout.COMMAND_KEY: Unbounded(_size(N, 3)),
+            keys.INFO: Composite({k: Unbounded(_size(N)) for k in INFO_KEYS}, shape=_size(N)),
         }
         if self.cfg.camera:
             obs |= {
-                layout.POINTS: Unbounded((N, P, 3)),
-                layout.POINTS_MASK: Categorical(2, (N, P), dtype=torch.bool),
-                layout.SENSOR_POSE: Unbounded((N, 7)),
-                layout.SCAN_AGE: Unbounded((N,), dtype=torch.int64),
-                layout.SCAN_TIME: Unbounded((N,)),
+                layout.POINTS: Unbounded(_size(N, P, 3)),
+                layout.POINTS_MASK: Categorical(2, _size(N, P), dtype=torch.bool),
+                layout.SENSOR_POSE: Unbounded(_size(N, 7)),
+                layout.SCAN_AGE: Unbounded(_size(N), dtype=torch.int64),
+                layout.SCAN_TIME: Unbounded(_size(N)),
             }
         dev = self.device
-        self.observation_spec = Composite(obs, shape=(N,)).to(dev)
-        self.action_spec = Unbounded((N, A), device=dev)         # the env clamps at +-cfg.action_clip itself
-        self.reward_spec = Unbounded((N, 1), device=dev)
+        self.observation_spec = Composite(obs, shape=_size(N)).to(dev)
+        self.action_spec = Unbounded(_size(N, A), device=dev)         # the env clamps at +-cfg.action_clip itself
+        self.reward_spec = Unbounded(_size(N, 1), device=dev)
         self.full_done_spec = Composite(
-            done=Categorical(2, (N, 1), dtype=torch.bool),
-            terminated=Categorical(2, (N, 1), dtype=torch.bool),
-            truncated=Categorical(2, (N, 1), dtype=torch.bool),
-            shape=(N,),
+            done=Categorical(2, _size(N, 1), dtype=torch.bool),
+            terminated=Categorical(2, _size(N, 1), dtype=torch.bool),
+            truncated=Categorical(2, _size(N, 1), dtype=torch.bool),
+            shape=_size(N),
         ).to(dev)
 
     def _set_seed(self, seed: int | None) -> None:
@@ -150,3 +150,8 @@ class QuadrupedEnv(EnvBase):
         out.set("truncated", truncated[:, None])
         out.set("done", (terminated | truncated)[:, None])
         return out
+
+
+def _size(*dims: int) -> torch.Size:
+    """A spec shape (TorchRL annotates shapes as ``torch.Size``)."""
+    return torch.Size(dims)

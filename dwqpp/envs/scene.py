@@ -1,3 +1,6 @@
+# pyright: reportAttributeAccessIssue=false, reportOptionalMemberAccess=false
+# (mujoco is a C extension without type information; dm_control's mjcf elements get their attributes from
+# the MJCF schema at run time)
 """Scene assembly with ``dm_control.mjcf``: terrain (heightfield + boxes) + robot + contact sensors."""
 
 from __future__ import annotations

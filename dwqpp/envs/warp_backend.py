@@ -1,3 +1,6 @@
+# pyright: reportAttributeAccessIssue=false, reportOptionalMemberAccess=false
+# (mujoco is a C extension without type information; dm_control's mjcf elements get their attributes from
+# the MJCF schema at run time)
 """MuJoCo Warp backend: the N simulations as N worlds of one ``mujoco_warp`` model, state on the device as torch.
 
 Behind the same :class:`~dwqpp.envs.backend.SimBackend` interface as :class:`~dwqpp.envs.backend.MujocoBatchBackend`.
@@ -263,6 +266,7 @@ class WarpBackend:
     def site_mat(self, site: int) -> Tensor:
         if self._site_xmat is not None:
             return self._site_xmat[:, site].clone()                            # [N, 3, 3]
+        assert self._site_xquat is not None                                    # kept when site_xmat is not
         return quat_to_matrix(self._site_xquat[:, site])                       # [N, 3, 3]
 
     def sensordata(self) -> Tensor:

@@ -39,6 +39,7 @@ def embed_pacmap(groups: dict[str, np.ndarray], *, seed: int = 0, max_per_group:
         names += [name] * len(keep)
     data = np.concatenate(parts).astype(np.float32)
     y = pacmap.PaCMAP(n_components=2, n_neighbors=10, random_state=seed).fit_transform(data, init="pca")
+    assert y is not None                                         # fit_transform returns the embedding [M, 2]
     names_arr = np.array(names)
     return {n: y[names_arr == n] for n in groups}
 

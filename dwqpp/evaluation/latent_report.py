@@ -63,12 +63,14 @@ def analyze_latents(cfg: TrainCfg, model_state: dict, *, robots: int, seed: int,
     fig.savefig(out_dir / "latent_pacmap.png", dpi=110)
     plt.close(fig)
     fig, axes = plt.subplots(1, len(heat), figsize=(4 * len(heat), 3.6))
+    im = None
     for ax, (name, h) in zip(axes, heat.items(), strict=True):
         im = ax.imshow(h, vmin=-1, vmax=1, cmap="coolwarm")
         ax.set_title(f"{name}: mean |corr| {corr[name]:.2f}", fontsize=9)
         ax.set_xlabel("z_e dim")
         ax.set_ylabel("z_p dim")
-    fig.colorbar(im, ax=axes, shrink=0.8)
+    if im is not None:
+        fig.colorbar(im, ax=axes, shrink=0.8)
     fig.savefig(out_dir / "latent_correlation.png", dpi=110)
     plt.close(fig)
     stairs = latent_scenarios()[1]

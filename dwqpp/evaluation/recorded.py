@@ -12,6 +12,7 @@ from torch import Tensor
 from dwqpp import keys
 from dwqpp.evaluation.runner import checkpoint_policy, scenario_env
 from dwqpp.evaluation.scenarios import linear_stairs
+from dwqpp.training.build import quadruped
 from dwqpp.training.config import TrainCfg
 from dwqpp.training.export import contract
 
@@ -36,7 +37,7 @@ def recorded_inputs(cfg: TrainCfg, model_state: dict, *, num_robots: int = 8, se
     names = contract(cfg)["inputs"]
     samples: dict[str, list[Tensor]] = {k: [] for k in [*names, keys.LOC]}
     td = env.reset()
-    for t in range(round(seconds / env.base_env.dt)):
+    for t in range(round(seconds / quadruped(env).dt)):
         td = policy(td)
         if t % every == 0:
             for k in samples:

@@ -9,6 +9,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 from tensordict import TensorDictBase
+from torchrl.envs import TransformedEnv
 
 from dwqpp import keys
 from dwqpp.envs import layout
@@ -18,7 +19,7 @@ from dwqpp.envs.sensors import SensorCfg
 from dwqpp.envs.terrain import TerrainCfg, single_tile_terrain
 from dwqpp.evaluation import metrics as M
 from dwqpp.evaluation.scenarios import Scenario
-from dwqpp.training.build import make_agent, make_env
+from dwqpp.training.build import make_agent, make_env, quadruped
 from dwqpp.training.config import TrainCfg
 from dwqpp.training.seeding import generator
 from dwqpp.transforms.base import set_evaluation
@@ -48,7 +49,8 @@ def checkpoint_policy(cfg: TrainCfg, model_state: dict) -> Policy:
     return act
 
 
-def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int, physics: str = "randomized"):
+def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int,
+                 physics: str = "randomized") -> TransformedEnv:
     """The training env rebuilt on the scenario's tile, in evaluation mode, commands fixed to (vx, 0, 0), under
     ``physics`` (:data:`PHYSICS`)."""
     if physics not in PHYSICS:
@@ -88,7 +90,7 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
     ``z_pe`` when the policy writes them) and the feet (height above the terrain, contact) for gait analysis.
     """
     env = env if env is not None else scenario_env(cfg, sc, num_robots, seed, physics)
-    base = env.base_env
+    base = quadruped(env)
     td = env.reset()                                     # robots on a line across the tile (spawn_line), facing +x
     if sc.vx_max is not None:
         base.task.commands[:, 0] = torch.linspace(sc.vx, sc.vx_max, num_robots)

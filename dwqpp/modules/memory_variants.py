@@ -25,7 +25,7 @@ from dwqpp.modules.point_encoder import PointEncoder
 def split_scans(x: Tensor, num_scans: int) -> Tensor:
     """[N, K*P, ...] -> [N, K, P, ...] (K = ``num_scans`` consecutive blocks)."""
     n, m = x.shape[0], x.shape[1]
-    if not torch.jit.is_tracing() and m % num_scans != 0:
+    if not torch.jit.is_tracing() and m % num_scans != 0:  # pyright: ignore[reportPrivateImportUsage]
         raise ValueError(f"memory of {m} points is not {num_scans} scans of equal size")
     return x.reshape(n, num_scans, m // num_scans, *x.shape[2:])
 

@@ -124,8 +124,8 @@ class ContrastiveLoss(LossModule):
         ``get(key)`` (a tensordict's ``get`` or a dict's ``__getitem__``: the fused update calls it on plain tensors).
         """
         c = self.cfg
-        z_pe = get(self.tensor_keys.z_pe)  # [N, Z]
-        h = get(self.tensor_keys.height_scan)  # [N, 187]
+        z_pe = get(self.tensor_keys.z_pe)  # [N, Z]  # pyright: ignore[reportAttributeAccessIssue]
+        h = get(self.tensor_keys.height_scan)  # [N, 187]  # pyright: ignore[reportAttributeAccessIssue]
         with torch.set_grad_enabled(torch.is_grad_enabled() and not c.detach_anchor):
             z_pos = self.height_encoder(h)  # [N, Z]
         z_rand = sample_negative_anchor(z_pe, generator=self.generator)  # [N, Z]

@@ -17,11 +17,14 @@ back, so the update recomputes the z and v of the rollout (the PPO ratio is exac
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
+from typing import Any, Protocol
 
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import ProbabilisticTensorDictSequential, TensorDictModuleBase
+from tensordict.utils import NestedKey
 from torch import Tensor, nn
 from torchrl.objectives import ClipPPOLoss, LossModule
 
@@ -84,7 +87,17 @@ def gaussian_policy_kl(mu0: Tensor, sigma0: Tensor, mu1: Tensor, sigma1: Tensor)
     return kl.sum(-1).mean()
 
 
-def sum_losses(td_out: TensorDictBase) -> Tensor:
+class AuxLoss(Protocol):
+    """An auxiliary term: its TensorDict keys and its losses from a key -> tensor getter (the fused update's path)."""
+
+    tensor_keys: Any
+
+    def terms(self, get: Callable[[NestedKey], Tensor]) -> dict[str, Tensor]: ...
+
+    def __call__(self, tensordict: TensorDictBase) -> TensorDictBase: ...
+
+
+def sum_losses(td_out: TensorDictBase | Mapping[str, Tensor]) -> Tensor:
     """Σ of the ``loss_*`` entries of a loss output (the scalar to back-propagate)."""
     terms = [v for k, v in td_out.items() if isinstance(k, str) and k.startswith("loss_")]
     if not terms:
@@ -140,7 +153,7 @@ class DreamWaQppLoss(LossModule):
         self.cfg = c = cfg if cfg is not None else DreamWaQppLossCfg()
         self.ppo = ClipPPOLoss(
             actor,
-            critic,
+            critic,  # pyright: ignore[reportArgumentType]
             clip_epsilon=c.ppo.clip_epsilon,
             entropy_coeff=c.ppo.entropy_coeff,
             critic_coeff=c.ppo.critic_coeff,
@@ -148,7 +161,8 @@ class DreamWaQppLoss(LossModule):
             clip_value=c.ppo.clip_value,
             normalize_advantage=c.ppo.normalize_advantage,
         )
-        self.__dict__["latent_module"] = latent_module if latent_module is not None else actor[0]  # unregistered
+        latent = latent_module if latent_module is not None else actor[0]
+        object.__setattr__(self, "latent_module", latent)  # unregistered
         self.adaboot = AdaBoot(c.adaboot)
         self.estimation = EstimationLoss(c.estimation) if c.estimation is not None else None
         self.vae_p = BetaVAELoss(c.vae_p, suffix="p", decoder=proprio_decoder) if c.vae_p is not None else None
@@ -164,7 +178,7 @@ class DreamWaQppLoss(LossModule):
         self.versatility = VersatilityLoss(c.versatility) if c.versatility is not None else None
 
     @property
-    def aux_losses(self) -> tuple[LossModule, ...]:
+    def aux_losses(self) -> tuple[AuxLoss, ...]:
         """The enabled auxiliary terms, in output order."""
         terms = (self.estimation, self.vae_p, self.vae_e, self.contrastive, self.versatility)
         return tuple(t for t in terms if t is not None)

@@ -58,8 +58,8 @@ class EstimationLoss(LossModule):
     def terms(self, get: Callable[[NestedKey], Tensor]) -> dict[str, Tensor]:
         """The weighted batch mean of :func:`estimation_loss` and its RMSE, reading the inputs with ``get(key)``
         (a tensordict's ``get`` or a dict's ``__getitem__``: the fused update calls it on plain tensors)."""
-        v = get(self.tensor_keys.v).detach()  # target: never differentiated
-        mse = estimation_loss(get(self.tensor_keys.v_hat), v).mean()
+        v = get(self.tensor_keys.v).detach()  # target: never differentiated  # pyright: ignore[reportAttributeAccessIssue]
+        mse = estimation_loss(get(self.tensor_keys.v_hat), v).mean()  # pyright: ignore[reportAttributeAccessIssue]
         return {"loss_estimation": self.cfg.weight * mse, "estimation_rmse": mse.detach().sqrt()}
 
     def forward(self, tensordict: TensorDictBase) -> TensorDictBase:

@@ -19,9 +19,11 @@ from __future__ import annotations
 
 import warnings
 from collections.abc import Callable, Mapping
+from typing import cast
 
 import torch
 from tensordict import TensorDictBase
+from tensordict.nn import TensorDictModule
 from tensordict.utils import NestedKey
 from torch import Tensor, nn
 
@@ -53,20 +55,25 @@ class FusedDreamWaQppLoss:
             raise ValueError("the fused loss implements ClipPPOLoss without delay_actor, max_importance_ratio and "
                              "advantage_norm: use the TorchRL loss (ppo.fused=False) for those")
         self.loss = loss
-        self.actor = loss.latent_module
-        self.critic = ppo.critic_network
-        self.actor_net: Callable[..., tuple[Tensor, ...]] = self.actor.module
-        self.critic_net: Callable[..., Tensor] = self.critic.module
+        self.actor = cast(TensorDictModule, loss.latent_module)
+        self.critic = cast(TensorDictModule, ppo.critic_network)
+        actor_module, critic_module = cast(nn.Module, self.actor.module), cast(nn.Module, self.critic.module)
+        self.actor_net: Callable[..., tuple[Tensor, ...]] = actor_module
+        self.critic_net: Callable[..., Tensor] = critic_module
         if compile:
-            self.actor_net = CompiledOrEager(self.actor.module)
-            self.critic_net = CompiledOrEager(self.critic.module)
+            self.actor_net = CompiledOrEager(actor_module)
+            self.critic_net = CompiledOrEager(critic_module)
         if LOC not in self.actor.out_keys or SCALE not in self.actor.out_keys:
             raise ValueError(f"the actor's module must write {LOC!r} and {SCALE!r}, got {self.actor.out_keys}")
         k = ppo.tensor_keys
-        self.action, self.log_prob, self.advantage = k.action, k.sample_log_prob, k.advantage
-        self.value, self.value_target = k.value, k.value_target
+        self.action: NestedKey = cast(NestedKey, k.action)
+        self.log_prob: NestedKey = cast(NestedKey, k.sample_log_prob)
+        self.advantage: NestedKey = cast(NestedKey, k.advantage)
+        self.value: NestedKey = cast(NestedKey, k.value)
+        self.value_target: NestedKey = cast(NestedKey, k.value_target)
         live = set(self.actor.out_keys)
-        need: list[NestedKey] = [*self.actor.in_keys, *self.critic.in_keys, self.action, self.log_prob,
+        need: list[NestedKey] = [*cast(list[NestedKey], self.actor.in_keys),
+                                 *cast(list[NestedKey], self.critic.in_keys), self.action, self.log_prob,
                                  self.advantage, self.value_target, self.value, LOC, SCALE]
         for term in loss.aux_losses:
             need += [k for k in term.tensor_keys.__dict__.values() if k not in live]
@@ -96,8 +103,9 @@ class FusedDreamWaQppLoss:
         out = clipped_ppo_terms(
             diag_normal_log_prob(v[self.action], loc, scale), v[self.log_prob], v[self.advantage],
             diag_normal_entropy(scale), value, v[self.value], v[self.value_target],
-            clip_epsilon=ppo.clip_epsilon, entropy_coeff=ppo.entropy_coeff, critic_coeff=ppo.critic_coeff,
-            value_clip=ppo.clip_value, normalize_advantage=ppo.normalize_advantage,
+            clip_epsilon=cast(Tensor, ppo.clip_epsilon), entropy_coeff=cast(Tensor, ppo.entropy_coeff),
+            critic_coeff=cast(Tensor, ppo.critic_coeff), value_clip=cast(Tensor | None, ppo.clip_value),
+            normalize_advantage=ppo.normalize_advantage,
             loss_critic_type=ppo.loss_critic_type,
         )
         if not ppo.entropy_bonus:                                          # ClipPPOLoss then writes neither

@@ -105,7 +105,8 @@ def clipped_ppo_terms(
     out: dict[str, Tensor] = {}
     if value_clip is not None:
         pre = value - old_value
-        clipped = pre.clamp(-value_clip, value_clip)
+        eps_v = torch.as_tensor(value_clip, dtype=pre.dtype, device=pre.device)
+        clipped = pre.clamp(-eps_v, eps_v)
         with torch.no_grad():
             out["value_clip_fraction"] = (pre != clipped).to(value.dtype).mean()
         loss_value = torch.maximum(loss_value, _distance(value_target, old_value + clipped, loss_critic_type))

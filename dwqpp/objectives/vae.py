@@ -118,14 +118,14 @@ class BetaVAELoss(LossModule):
         self.cfg = cfg if cfg is not None else BetaVAELossCfg()
         self.suffix = suffix
         self.beta = AdaptiveBeta(self.cfg.beta)
-        self.__dict__["decoder"] = decoder  # unregistered on purpose (see Args)
+        object.__setattr__(self, "decoder", decoder)  # unregistered on purpose (see Args)
 
     def terms(self, get: Callable[[NestedKey], Tensor]) -> dict[str, Tensor]:
         """The weighted batch mean of :func:`beta_vae_loss` and its diagnostics, reading the inputs with ``get(key)``
         (a tensordict's ``get`` or a dict's ``__getitem__``: the fused update calls it on plain tensors)."""
         k, s = self.tensor_keys, self.suffix
         beta = self.beta.beta
-        terms = beta_vae_loss(get(k.x_hat), get(k.x), get(k.mu), get(k.sigma), beta)
+        terms = beta_vae_loss(get(k.x_hat), get(k.x), get(k.mu), get(k.sigma), beta)  # pyright: ignore[reportAttributeAccessIssue]
         kl_dim = terms.kl.detach().mean(0)  # [Z]
         out = {
             f"loss_vae_{s}": self.cfg.weight * terms.loss.mean(),

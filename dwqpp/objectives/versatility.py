@@ -134,7 +134,7 @@ class VersatilityLoss(LossModule):
         """−weight·J and the entropy estimates, reading the inputs with ``get(key)`` (a tensordict's ``get`` or a
         dict's ``__getitem__``: the fused update calls it on plain tensors)."""
         c = self.cfg
-        z, sigma = get(self.tensor_keys.z), get(self.tensor_keys.sigma)  # [N, Z]
+        z, sigma = get(self.tensor_keys.z), get(self.tensor_keys.sigma)  # [N, Z]  # pyright: ignore[reportAttributeAccessIssue]
         if c.estimator == "gaussian":
             h_z = gaussian_entropy(z, ridge=c.ridge)
         else:

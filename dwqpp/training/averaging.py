@@ -30,7 +30,7 @@ def polyak_(avg: list[Tensor], new: list[Tensor], decay: float) -> None:
         raise ValueError(f"decay must be in [0, 1), got {decay}")
     if len(avg) != len(new):
         raise ValueError(f"avg has {len(avg)} tensors, new has {len(new)}")
-    torch._foreach_lerp_(avg, new, 1.0 - decay)
+    torch._foreach_lerp_(avg, new, 1.0 - decay)  # pyright: ignore[reportPrivateImportUsage]
 
 
 class WeightAverage:

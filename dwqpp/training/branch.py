@@ -40,7 +40,7 @@ def branch_checkpoint(src: Path, out_dir: Path, *, reseed: bool = False) -> Path
 
 
 def main(argv: list[str] | None = None) -> None:
-    p = argparse.ArgumentParser(prog="python -m dwqpp.training.branch", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m dwqpp.training.branch", description=(__doc__ or "").split("\n\n")[0])
     p.add_argument("src", type=Path, help="checkpoint to branch from (checkpoint.pt or a kept checkpoint_itNNNNN.pt)")
     p.add_argument("out_dir", type=Path, help="the new run's folder; continue it with --resume --out-dir OUT_DIR")
     p.add_argument("--reseed", action="store_true",

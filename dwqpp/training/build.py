@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import cast
 
 import torch
 from tensordict import TensorDictBase
 from tensordict.nn import TensorDictModule, TensorDictModuleBase, TensorDictSequential
+from tensordict.utils import NestedKey
 from torch import Tensor, nn
 from torchrl.envs import Compose, TransformedEnv
 from torchrl.modules import ProbabilisticActor, ValueOperator
@@ -58,6 +60,14 @@ def make_env(cfg: TrainCfg, *, seed: int, terrain: TerrainData | None = None,
     return TransformedEnv(base, Compose(*chain).to(dev))
 
 
+def quadruped(env: TransformedEnv) -> QuadrupedEnv:
+    """The :class:`QuadrupedEnv` under a :func:`make_env` pipeline (a TypeError for another env)."""
+    base = env.base_env
+    if not isinstance(base, QuadrupedEnv):
+        raise TypeError(f"expected a pipeline over a QuadrupedEnv, got {type(base).__name__}")
+    return base
+
+
 class RolloutNoise(TensorDictModuleBase):
     """Writes the latent noise (eps_p, eps_pe ~ N(0, I)) and the AdaBoot mask (~ Bernoulli(p_boot), Eq. 7) before
     the actor, so the PPO update can recompute the exact rollout policy. ``deterministic``: zeros and v_hat."""
@@ -68,7 +78,7 @@ class RolloutNoise(TensorDictModuleBase):
         self.scale = scale                      # 1: z ~ N(mu, sigma) as the paper; 0: the policy reads z = mu
         self.eps_p_dim, self.eps_pe_dim, self.p_boot, self.generator = eps_p_dim, eps_pe_dim, p_boot, generator
         self.in_keys = []
-        self.out_keys = [keys.EPS_P, keys.BOOT_MASK] + ([keys.EPS_PE] if eps_pe_dim else [])
+        self.out_keys = [keys.EPS_P, keys.BOOT_MASK] + ([keys.EPS_PE] if eps_pe_dim else [])  # pyright: ignore[reportAttributeAccessIssue]
         self.deterministic = False
 
     def forward(self, td: TensorDictBase) -> TensorDictBase:
@@ -124,7 +134,8 @@ def make_agent(cfg: TrainCfg, *, seed: int) -> Agent:
     eps_pe = None if isinstance(encoder, DreamWaQEncoder) else ctx.eps_pe_dim
     height_decoder = None if isinstance(encoder, DreamWaQEncoder) else encoder.height_decoder
     policy.to(dev)
-    module = TensorDictModule(policy, in_keys=policy.in_keys, out_keys=policy.out_keys)
+    module = TensorDictModule(policy, in_keys=cast(list[NestedKey], policy.in_keys),
+                              out_keys=cast(list[NestedKey], policy.out_keys))
     actor = ProbabilisticActor(module, in_keys=[keys.LOC, keys.SCALE], distribution_class=IndependentNormal,
                                return_log_prob=True)
     height_encoder = HeightEncoder(G, ctx.z_pe, ctx.height_encoder_hidden).to(dev)
@@ -135,5 +146,6 @@ def make_agent(cfg: TrainCfg, *, seed: int) -> Agent:
                           generator=generator(seed, "loss", dev)).to(dev)
     noise = RolloutNoise(ctx.z_p, eps_pe, loss.adaboot,
                          generator=generator(seed, "rollout_noise", dev), scale=cfg.latent_noise)
-    return Agent(actor=actor, rollout_policy=TensorDictSequential(noise, actor), noise=noise, critic=critic,
+    return Agent(actor=actor, rollout_policy=TensorDictSequential(noise, actor),  # pyright: ignore[reportArgumentType]
+                 noise=noise, critic=critic,
                  loss=loss, encoder=encoder, policy_module=policy)

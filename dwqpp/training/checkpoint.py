@@ -8,7 +8,7 @@ import dataclasses
 import os
 import warnings
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import torch
 
@@ -68,10 +68,11 @@ SIZE_FIELDS = ("env.num_envs", "ppo.steps_per_env", "blind", "context", "actor_c
                "env.sensor.rows", "env.sensor.cols")
 
 
-def _field(config: dict, dotted: str):
+def _field(config: dict, dotted: str) -> Any:
+    value: Any = config
     for part in dotted.split("."):
-        config = config.get(part) if isinstance(config, dict) else None
-    return config
+        value = value.get(part) if isinstance(value, dict) else None
+    return value
 
 
 def size_mismatches(saved: dict, cfg: TrainCfg) -> list[str]:

@@ -103,7 +103,7 @@ def ray_init_config(cfg: TrainCfg) -> dict[str, Any]:
 
 # The policies are stateless (the implicit-memory LSTM starts from zero every step): no InitTracker ("is_init") or
 # primer is appended to the env. TorchRL 0.14 warns that 0.15 will append an InitTracker by default otherwise.
-NO_POLICY_TRANSFORMS = {"auto_register_policy_transforms": False}
+NO_POLICY_TRANSFORMS: dict[str, Any] = {"auto_register_policy_transforms": False}
 
 
 def make_collector(cfg: TrainCfg, env: EnvBase | None, policy: TensorDictModuleBase, *,
@@ -135,7 +135,7 @@ def make_collector(cfg: TrainCfg, env: EnvBase | None, policy: TensorDictModuleB
             frames_per_batch=cfg.frames_per_iteration,
             # RayCollector yields nothing for total_frames = -1 (it loops while collected < total): bound it by the run
             total_frames=cfg.iterations * cfg.frames_per_iteration,
-            collector_class=WorkerCollector,
+            collector_class=WorkerCollector,  # pyright: ignore[reportArgumentType]
             # one dict per worker: RayCollector repeats a single dict W times and writes each worker's
             # policy_factory into it, so with one shared dict every worker would get the last worker's factory
             collector_kwargs=[dict(NO_POLICY_TRANSFORMS) for _ in seeds],
@@ -156,6 +156,6 @@ def sync_collector(collector: BaseCollector, policy: TensorDictModuleBase,
     """
     if not isinstance(collector, RayCollector):
         return
-    collector.update_policy_weights_(TensorDict.from_module(policy).data)
+    collector.update_policy_weights_(TensorDict.from_module(policy).data)  # pyright: ignore[reportAttributeAccessIssue]
     if reward_weights is not None:
         collector.map_fn("env.base_env.set_reward_weights", [(reward_weights,)] * collector.num_workers)

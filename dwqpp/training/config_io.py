@@ -65,7 +65,7 @@ def _dataclass(cls: type, data: Any, path: str) -> Any:
 
 def _value(tp: Any, value: Any, path: str) -> Any:
     origin, args = typing.get_origin(tp), typing.get_args(tp)
-    if dataclasses.is_dataclass(tp):
+    if isinstance(tp, type) and dataclasses.is_dataclass(tp):
         return _dataclass(tp, value, path)
     if origin in (typing.Union, types.UnionType):
         if value is None and type(None) in args:

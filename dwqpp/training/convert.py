@@ -83,7 +83,7 @@ def convert_checkpoint(src: Path, out: Path | None = None) -> Path:
 
 
 def main(argv: list[str] | None = None) -> None:
-    p = argparse.ArgumentParser(prog="python -m dwqpp.training.convert", description=__doc__.split("\n\n")[0])
+    p = argparse.ArgumentParser(prog="python -m dwqpp.training.convert", description=(__doc__ or "").split("\n\n")[0])
     p.add_argument("checkpoint", type=Path)
     p.add_argument("--out", type=Path, default=None, help="where to write (default: in place, keeping *.format1.pt)")
     a = p.parse_args(argv)

@@ -90,7 +90,7 @@ def export(cfg: TrainCfg, model_state: dict, out_dir: Path, sensor_pose: list[fl
         scripted = torch.jit.trace(net, inputs, check_trace=False)
     paths = {"torchscript": out_dir / "policy.pt", "onnx": out_dir / "policy.onnx",
              "contract": out_dir / "contract.json"}
-    scripted.save(str(paths["torchscript"]))
+    scripted.save(str(paths["torchscript"]))  # pyright: ignore[reportAttributeAccessIssue]
     torch.onnx.export(net, inputs, str(paths["onnx"]), input_names=names, output_names=["action"],
                       dynamic_axes={n: {0: "batch"} for n in [*names, "action"]}, opset_version=17, dynamo=False)
     c = contract(cfg)

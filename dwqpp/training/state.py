@@ -9,12 +9,16 @@ the schedules continue where they stopped; the command line's configuration wins
 from __future__ import annotations
 
 import warnings
+from typing import cast
 
 import torch
-from torch import nn
+from torchrl.envs import Compose, TransformedEnv
 
+from dwqpp.envs.quadruped import QuadrupedEnv
+from dwqpp.objectives.dreamwaqpp_loss import DreamWaQppLoss
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
 from dwqpp.training.averaging import WeightAverage
+from dwqpp.training.build import Agent, quadruped
 from dwqpp.training.checkpoint import FORMAT_VERSION
 from dwqpp.training.config import TrainCfg
 from dwqpp.training.config_io import config_to_dict
@@ -29,7 +33,7 @@ class TrainerState:
     """``state_dict`` / ``load_state_dict`` of :class:`~dwqpp.training.trainer.Trainer` (a mixin over its fields)."""
 
     cfg: TrainCfg
-    loss: nn.Module
+    loss: DreamWaQppLoss
     average: WeightAverage | None
     optim: torch.optim.Optimizer
     curriculum: RewardCurriculum
@@ -39,18 +43,17 @@ class TrainerState:
     wall: float
     lr: float
 
-    env: object          # a TransformedEnv over the QuadrupedEnv (``base_env``)
-    agent: object        # training/build.py's Agent
+    env: TransformedEnv  # make_env's pipeline over the QuadrupedEnv
+    agent: Agent
 
     @property
-    def base_env(self):
-        return self.env.base_env  # type: ignore[attr-defined]
+    def base_env(self) -> QuadrupedEnv:
+        return quadruped(self.env)
 
     def generators(self) -> dict[str, torch.Generator]:
         """Every random generator of the run, by name: minibatch shuffling, rollout noise, the env, the transforms."""
-        gens = {"shuffle": self.shuffle, "noise": self.agent.noise.generator,  # type: ignore[attr-defined]
-                "env": self.base_env.generator}
-        for i, t in enumerate(self.env.transform):  # type: ignore[attr-defined]
+        gens = {"shuffle": self.shuffle, "noise": self.agent.noise.generator, "env": self.base_env.generator}
+        for i, t in enumerate(cast(Compose, self.env.transform)):
             g = getattr(t, "generator", None)
             if isinstance(g, torch.Generator):
                 gens[f"transform{i}"] = g

@@ -38,13 +38,13 @@ class StepUndo:
         if self._buf is None or len(self._buf) != len(tensors):
             self._buf = [t.clone() for t in tensors]
         else:
-            torch._foreach_copy_(self._buf, tensors)
+            torch._foreach_copy_(self._buf, tensors)  # pyright: ignore[reportPrivateImportUsage]
 
     def restore(self) -> None:
         if self._buf is None:
             raise RuntimeError("StepUndo.restore() before save()")
         if not self._had_state:                     # the undone step was the optimizer's first: it had no state
-            torch._foreach_copy_([p.detach() for p in self.params], self._buf[:len(self.params)])
+            torch._foreach_copy_([p.detach() for p in self.params], self._buf[:len(self.params)])  # pyright: ignore[reportPrivateImportUsage]
             self.optim.state.clear()
             return
-        torch._foreach_copy_(self._tensors(), self._buf)
+        torch._foreach_copy_(self._tensors(), self._buf)  # pyright: ignore[reportPrivateImportUsage]

@@ -18,9 +18,11 @@ import shutil
 import time
 from collections.abc import Callable, Mapping
 from pathlib import Path
+from typing import cast
 
 import torch
 from tensordict import TensorDictBase
+from torch import Tensor
 from torchrl.objectives.value import GAE
 from tqdm import tqdm
 
@@ -218,8 +220,8 @@ class Trainer(TrainerState):
 
     def _rollout_stats(self, batch: TensorDictBase) -> dict:
         """Per-iteration diagnostics from the rollout [N, T]; episode returns feed AdaBoot (Eq. 7)."""
-        nxt = batch["next"].select("reward", "done", "terminated", layout.COMMAND_KEY, layout.BASE_LIN_VEL,
-                                   keys.INFO).cpu()                               # the statistics live on the CPU
+        nxt = cast(TensorDictBase, batch["next"]).select(
+            "reward", "done", "terminated", layout.COMMAND_KEY, layout.BASE_LIN_VEL, keys.INFO).cpu()   # on the CPU
         reward = nxt["reward"][..., 0]                                        # [N, T]
         done = nxt["done"][..., 0]
         finished, lengths = [], []
@@ -233,8 +235,8 @@ class Trainer(TrainerState):
                 self.running_return[d] = 0.0
                 self.running_length[d] = 0.0
         returns = torch.cat(finished) if finished else None
-        cmd = nxt[layout.COMMAND_KEY][..., :2]
-        vel = nxt[layout.BASE_LIN_VEL][..., :2]
+        cmd = cast(Tensor, nxt[layout.COMMAND_KEY])[..., :2]                  # [N, T, 2]
+        vel = cast(Tensor, nxt[layout.BASE_LIN_VEL])[..., :2]
         falls = (nxt["terminated"][..., 0]).float().sum()
         return {
             "reward_per_step": float(reward.mean()),

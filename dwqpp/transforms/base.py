@@ -60,6 +60,12 @@ class ObsTransform(Transform):
         self.evaluating = False
         self.generator = generator
 
+    def rng(self) -> torch.Generator:
+        """The transform's generator; a randomiser built without one is an error here, before any draw."""
+        if self.generator is None:
+            raise ValueError(f"{type(self).__name__} draws random numbers: pass generator=torch.Generator(...)")
+        return self.generator
+
     @property
     def active(self) -> bool:
         """Whether the mechanism is applied now (see the class docstring)."""

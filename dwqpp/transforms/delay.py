@@ -86,7 +86,7 @@ class ProprioDelay(ObsTransform):
 
     def _sample(self, n: int, device: torch.device) -> Tensor:
         c = self.cfg
-        return sample_delay_steps(n, c.min_delay, c.max_delay, c.physics_dt, generator=self.generator, device=device)
+        return sample_delay_steps(n, c.min_delay, c.max_delay, c.physics_dt, generator=self.rng(), device=device)
 
     def _process(self, td: TensorDictBase) -> TensorDictBase:
         if not self.active:

@@ -100,7 +100,7 @@ class ExteroFailure(ObsTransform):
         n, p = mask.shape
         if c.mode == "white_noise":
             low, high = pts.new_tensor(c.box_low), pts.new_tensor(c.box_high)
-            new_pts, new_mask = white_noise_points(n, p, low, high, generator=self.generator), torch.ones_like(mask)
+            new_pts, new_mask = white_noise_points(n, p, low, high, generator=self.rng()), torch.ones_like(mask)
         elif c.mode == "missing":
             new_pts, new_mask = torch.zeros_like(pts), torch.zeros_like(mask)
         elif c.mode == "calibration":
@@ -129,10 +129,10 @@ class ExteroFailure(ObsTransform):
             self.frozen_age = self.need(tensordict_reset, c.age_key).clone()
             self.frozen_time = pts.new_zeros(n)
         idx = rows.nonzero().squeeze(-1)
-        self.failing = self.failing.index_copy(0, idx, rand((idx.numel(),), generator=self.generator, like=pts)
+        self.failing = self.failing.index_copy(0, idx, rand((idx.numel(),), generator=self.rng(), like=pts)
                                                < c.probability)
         self.steps = self.steps.index_fill(0, idx, 0)
-        r, t = sample_extrinsic_error(idx.numel(), c.calibration_rpy, c.calibration_xyz, generator=self.generator,
+        r, t = sample_extrinsic_error(idx.numel(), c.calibration_rpy, c.calibration_xyz, generator=self.rng(),
                                       like=pts)
         self.r_err, self.t_err = self.r_err.index_copy(0, idx, r), self.t_err.index_copy(0, idx, t)
         return self._process(tensordict_reset, rows)

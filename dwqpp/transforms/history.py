@@ -61,5 +61,6 @@ class ProprioHistory(ObsTransform):
     def transform_observation_spec(self, observation_spec: Composite) -> Composite:
         spec = observation_spec[self.cfg.proprio_key]
         *n, d = spec.shape
-        observation_spec[self.cfg.out_key] = Unbounded((*n, self.cfg.length, d), dtype=spec.dtype, device=spec.device)
+        observation_spec[self.cfg.out_key] = Unbounded(torch.Size((*n, self.cfg.length, d)), dtype=spec.dtype,
+                                                       device=spec.device)
         return observation_spec

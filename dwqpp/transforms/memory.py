@@ -163,6 +163,12 @@ class ExteroceptiveMemory(ObsTransform):
     Not a randomiser: always on, in training and evaluation.
     """
 
+    scans: Tensor                     # the MemoryState buffers (register_state)
+    age: Tensor
+    q_anchor: Tensor
+    q_now: Tensor
+    p: Tensor
+
     def __init__(self, cfg: MemoryCfg = MemoryCfg()) -> None:
         super().__init__(
             in_keys=[cfg.points_key, cfg.mask_key, cfg.age_key, cfg.quat_key, cfg.velocity_key,
@@ -229,8 +235,8 @@ class ExteroceptiveMemory(ObsTransform):
         c = self.cfg
         pts = observation_spec[c.points_key]
         n, P = pts.shape[:-2], pts.shape[-2]
-        shape = (*n, c.num_scans * P)
-        observation_spec[c.out_points_key] = Unbounded((*shape, 3), dtype=pts.dtype, device=pts.device)
+        shape = torch.Size((*n, c.num_scans * P))
+        observation_spec[c.out_points_key] = Unbounded(torch.Size((*shape, 3)), dtype=pts.dtype, device=pts.device)
         observation_spec[c.out_mask_key] = Binary(n=shape[-1], shape=shape, dtype=torch.bool, device=pts.device)
         observation_spec[c.out_age_key] = Unbounded(shape, dtype=pts.dtype, device=pts.device)
         return observation_spec

@@ -75,7 +75,7 @@ class PointNoise(ObsTransform):
     def _redraw(self, rows: Tensor) -> None:
         idx = rows.nonzero().squeeze(-1)
         if idx.numel():
-            eps = sample_point_noise(self.amplitude[idx], self.eps.shape[1], generator=self.generator)
+            eps = sample_point_noise(self.amplitude[idx], self.eps.shape[1], generator=self.rng())
             self.eps = self.eps.index_copy(0, idx, eps)
 
     def _process(self, td: TensorDictBase) -> TensorDictBase:
@@ -94,7 +94,7 @@ class PointNoise(ObsTransform):
             self.amplitude = points.new_zeros(n)
             self.eps = torch.zeros_like(points)
         idx = rows.nonzero().squeeze(-1)
-        level, amp = sample_noise_levels(idx.numel(), c.levels, c.probabilities, generator=self.generator,
+        level, amp = sample_noise_levels(idx.numel(), c.levels, c.probabilities, generator=self.rng(),
                                          like=points)
         self.level = self.level.index_copy(0, idx, level)
         self.amplitude = self.amplitude.index_copy(0, idx, amp)

@@ -62,6 +62,8 @@ def add_uniform_noise(o: Tensor, amplitude: Tensor, *, generator: torch.Generato
 class ProprioNoise(ObsTransform):
     """TorchRL wrapper of :func:`add_uniform_noise` on ``proprio``, at every step and at reset. Stateless."""
 
+    amplitude: Tensor
+
     def __init__(self, cfg: ProprioNoiseCfg = ProprioNoiseCfg(), *, generator: torch.Generator) -> None:
         super().__init__([cfg.proprio_key], [cfg.proprio_key], enabled=cfg.enabled, in_eval=cfg.in_eval,
                          generator=generator)
@@ -71,7 +73,7 @@ class ProprioNoise(ObsTransform):
     def _process(self, td: TensorDictBase) -> TensorDictBase:
         if self.active:
             o = self.need(td, self.cfg.proprio_key)                               # [N, D]
-            td.set(self.cfg.proprio_key, add_uniform_noise(o, self.amplitude.to(o.dtype), generator=self.generator))
+            td.set(self.cfg.proprio_key, add_uniform_noise(o, self.amplitude.to(o.dtype), generator=self.rng()))
         return td
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:

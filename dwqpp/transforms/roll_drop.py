@@ -52,7 +52,7 @@ class RollDrop(ObsTransform):
         if self.active and self.cfg.rate > 0.0:
             for key in self.cfg.keys:
                 td.set(key, roll_drop(self.need(td, key), self.cfg.rate, rescale=self.cfg.rescale,
-                                      generator=self.generator))
+                                      generator=self.rng()))
         return td
 
     def _reset(self, tensordict: TensorDictBase, tensordict_reset: TensorDictBase) -> TensorDictBase:

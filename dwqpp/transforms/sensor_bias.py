@@ -90,7 +90,7 @@ class SensorBias(ObsTransform):
             self.t_err = points.new_zeros(n, 3)
         idx = rows.nonzero().squeeze(-1)
         r, t = sample_extrinsic_error(idx.numel(), self.cfg.rpy_range, self.cfg.xyz_range,
-                                      generator=self.generator, like=points)
+                                      generator=self.rng(), like=points)
         self.r_err = self.r_err.index_copy(0, idx, r)
         self.t_err = self.t_err.index_copy(0, idx, t)
         return self._process(tensordict_reset)
