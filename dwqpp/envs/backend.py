@@ -1,6 +1,5 @@
 # pyright: reportAttributeAccessIssue=false, reportOptionalMemberAccess=false
-# (mujoco is a C extension without type information; dm_control's mjcf elements get their attributes from
-# the MJCF schema at run time)
+# (mujoco is a C extension without type information; mjcf elements get their attributes at run time)
 """Simulator backends: N robots stepped natively, behind a small interface so a GPU simulator can be added later.
 
 The task (``quadruped.py``) only talks to :class:`SimBackend`; :class:`MujocoBatchBackend` runs the N simulations

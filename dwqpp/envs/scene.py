@@ -1,6 +1,5 @@
 # pyright: reportAttributeAccessIssue=false, reportOptionalMemberAccess=false
-# (mujoco is a C extension without type information; dm_control's mjcf elements get their attributes from
-# the MJCF schema at run time)
+# (mujoco is a C extension without type information; mjcf elements get their attributes at run time)
 """Scene assembly with ``dm_control.mjcf``: terrain (heightfield + boxes) + robot + contact sensors."""
 
 from __future__ import annotations

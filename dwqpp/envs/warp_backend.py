@@ -1,6 +1,5 @@
 # pyright: reportAttributeAccessIssue=false, reportOptionalMemberAccess=false
-# (mujoco is a C extension without type information; dm_control's mjcf elements get their attributes from
-# the MJCF schema at run time)
+# (mujoco is a C extension without type information; mjcf elements get their attributes at run time)
 """MuJoCo Warp backend: the N simulations as N worlds of one ``mujoco_warp`` model, state on the device as torch.
 
 Behind the same :class:`~dwqpp.envs.backend.SimBackend` interface as :class:`~dwqpp.envs.backend.MujocoBatchBackend`.
@@ -266,8 +265,7 @@ class WarpBackend:
     def site_mat(self, site: int) -> Tensor:
         if self._site_xmat is not None:
             return self._site_xmat[:, site].clone()                            # [N, 3, 3]
-        assert self._site_xquat is not None                                    # kept when site_xmat is not
-        return quat_to_matrix(self._site_xquat[:, site])                       # [N, 3, 3]
+        return quat_to_matrix(self._site_xquat[:, site])  # pyright: ignore[reportOptionalSubscript]  (kept without xmat)
 
     def sensordata(self) -> Tensor:
         return self._sensordata.clone()
