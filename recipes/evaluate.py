@@ -14,6 +14,8 @@ seed. The paper uses 1,000 robots; the default (64) finishes in minutes on 2 cor
 no pushes), ``nominal`` the model's own values; with both, each goes to its own subfolder (``nominal/``,
 ``randomized/``) and the top-level ``report.md`` holds the two, labelled. ``--latent`` adds the latent
 analysis: PaCMAP embeddings of z^p, z^e, z^pe per terrain, z^p-z^e correlation heatmaps, latent modulation.
+``--videos`` adds a clip per checkpoint and scenario (``videos/<name>_<scenario>.mp4`` under each physics' folder,
+linked from ``report.md``): the first ``--video-robots`` robots of the scenario side by side, falls included.
 """
 
 from __future__ import annotations
@@ -22,12 +24,16 @@ import argparse
 import sys
 from pathlib import Path
 
-import torch
+from dwqpp.evaluation.video import headless_gl
 
-from dwqpp.evaluation.protocol import SETS, evaluate
-from dwqpp.evaluation.report import markdown, plot_success_vs_rise, write_json
-from dwqpp.evaluation.runner import PHYSICS
-from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, read_policy
+headless_gl()                                     # --videos renders offscreen: before mujoco is imported
+
+import torch  # noqa: E402
+
+from dwqpp.evaluation.protocol import SETS, evaluate  # noqa: E402
+from dwqpp.evaluation.report import markdown, plot_success_vs_rise, write_json  # noqa: E402
+from dwqpp.evaluation.runner import PHYSICS  # noqa: E402
+from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, read_policy  # noqa: E402
 
 
 def main() -> None:
@@ -42,12 +48,17 @@ def main() -> None:
     p.add_argument("--physics", choices=[*PHYSICS, "both"], default="both",
                    help="randomized: the training's physics ranges (no pushes); nominal: the model's values")
     p.add_argument("--latent", action="store_true", help="also the latent analysis (PaCMAP, correlation, modulation)")
+    p.add_argument("--videos", action="store_true", help="also a clip per checkpoint and scenario (videos/*.mp4, "
+                   "linked from report.md): its first --video-robots robots side by side, falls included")
+    p.add_argument("--video-robots", type=int, default=3)
     p.add_argument("--weights", nargs="+", choices=WEIGHTS, default=["auto"],
                    help=WEIGHTS_HELP + "; one value for every checkpoint, or one per checkpoint (so one call compares "
                    "a file's iterate and its average: CKPT CKPT --names raw ema --weights raw ema)")
     a = p.parse_args()
     if not 1 <= a.robots <= 4096:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
+    if not 1 <= a.video_robots <= min(a.robots, 8):
+        raise SystemExit(f"--video-robots must be in [1, min(--robots, 8)], got {a.video_robots}")
     names = a.names or [c.name if c.is_dir() else (c.parent.name or c.stem) for c in a.checkpoints]  # run folders too
     if not a.names and len(set(names)) != len(names):       # files of one folder: name them by folder and file
         names = [f"{c.parent.name}/{c.stem}" if c.parent.name else c.stem for c in a.checkpoints]
@@ -74,9 +85,11 @@ def main() -> None:
         out = a.out_dir / ph if len(physics) > 1 else a.out_dir
         out.mkdir(parents=True, exist_ok=True)
         results = by_physics[ph] = evaluate(loaded, a.sets, robots=a.robots, seed=a.seed, physics=ph,
-                                            latent_dir=out if a.latent else None)
+                                            latent_dir=out if a.latent else None,
+                                            video_dir=out / "videos" if a.videos else None,
+                                            video_robots=a.video_robots)
         write_json(results, out / "results.json")
-        reports.append(markdown(results, command))
+        reports.append(markdown(results, command) + _video_links(results, out, a.out_dir))
         (out / "report.md").write_text(reports[-1])
         if "stair_sweep" in a.sets:
             plot_success_vs_rise(results, "stair_sweep", out / "stair_success.png")
@@ -86,6 +99,18 @@ def main() -> None:
     print(f"wrote {a.out_dir / 'results.json'} and {a.out_dir / 'report.md'}"
           + (f" (both physics; each alone in {', '.join(str(a.out_dir / p) for p in physics)})"
              if len(physics) > 1 else ""))
+
+
+def _video_links(results: dict, out: Path, top: Path) -> str:
+    """A report section linking each clip, relative to the top-level report."""
+    videos = results.get("videos", {})
+    if not videos:
+        return ""
+    lines = ["", f"### Videos ({results['physics']} physics)", ""]
+    for name, clips in videos.items():
+        links = ", ".join(f"[{sc}]({(out / rel).relative_to(top)})" for sc, rel in clips.items())
+        lines.append(f"- {name}: {links}")
+    return "\n".join(lines) + "\n"
 
 
 if __name__ == "__main__":

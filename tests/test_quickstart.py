@@ -49,6 +49,8 @@ def test_readme_quickstart_commands_run_and_write_their_outputs() -> None:
     report = (outs[0] / "report.md").read_text()
     assert "nominal physics" in report and "randomized physics" in report
     assert outs[1].stat().st_size > 0                                             # the rerun recording
+    video = ROOT / cmds[1][cmds[1].index("--video") + 1]
+    assert video.stat().st_size > 0                                               # and the video
     assert {"policy.pt", "policy.onnx", "contract.json"} <= {p.name for p in outs[2].iterdir()}
 
 
@@ -58,3 +60,10 @@ def test_readme_reuse_snippet_runs_and_prints_what_it_says() -> None:
     assert done.returncode == 0, done.stderr[-4000:]
     expected = re.search(r"= (\d+\.\d+)\s*$", snippet.strip()).group(1)       # the comment's hand-computed value
     assert float(done.stdout.split()[-1]) == pytest.approx(float(expected), abs=1e-3)
+
+
+def test_readme_picture_exists_and_is_small() -> None:
+    text = README.read_text()
+    (gif,) = re.findall(r"!\[[^]]*\]\((docs/media/[^)]+\.gif)\)", text)
+    assert (ROOT / gif).stat().st_size < 5_000_000
+    assert f"--video {gif}" in text                                               # the command that made it

@@ -14,6 +14,7 @@ from tqdm import tqdm
 from dwqpp.evaluation import scenarios as S
 from dwqpp.evaluation.latent_report import analyze_latents
 from dwqpp.evaluation.runner import checkpoint_policy, run_scenario
+from dwqpp.evaluation.video import ScenarioClip
 from dwqpp.training.config import TrainCfg
 
 SETS = {
@@ -31,11 +32,14 @@ SETS = {
 
 
 def evaluate(loaded: dict[str, tuple[dict, TrainCfg, str]], set_names: list[str], *, robots: int, seed: int,
-             physics: str = "randomized", latent_dir: Path | None = None) -> dict:
+             physics: str = "randomized", latent_dir: Path | None = None, video_dir: Path | None = None,
+             video_robots: int = 3) -> dict:
     """Every scenario of the named sets for every checkpoint under ``physics``: the dict of ``results.json``.
 
     ``loaded``: name -> (model state, config, which weights), as :func:`~dwqpp.training.checkpoint.read_policy`
     returns them. ``latent_dir``: also the latent analysis, written there (one folder per checkpoint).
+    ``video_dir``: also a clip per checkpoint and scenario of its first ``video_robots`` robots, side by side
+    (``<name>_<scenario>.mp4``; falls included), listed in ``results["videos"]``.
     """
     sets = {s: SETS[s]() for s in set_names}
     results = {"robots": robots, "seed": seed, "physics": physics, "checkpoints": {},
@@ -52,8 +56,12 @@ def evaluate(loaded: dict[str, tuple[dict, TrainCfg, str]], set_names: list[str]
             state, cfg, _ = loaded[name]
             cache[name] = (cfg, checkpoint_policy(cfg, state))
         cfg, policy = cache[name]
-        res = run_scenario(cfg, policy, sc, num_robots=robots, seed=seed, physics=physics)
+        clip = ScenarioClip(name, min(video_robots, robots)) if video_dir is not None else None
+        res = run_scenario(cfg, policy, sc, num_robots=robots, seed=seed, physics=physics, on_step=clip)
         results["checkpoints"].setdefault(name, {})[sc.name] = res["summary"]
+        if clip is not None and video_dir is not None:
+            path = clip.write(video_dir / f"{name.replace('/', '_')}_{sc.name}.mp4")
+            results.setdefault("videos", {}).setdefault(name, {})[sc.name] = str(path.relative_to(video_dir.parent))
     if latent_dir is not None:
         for name, (state, cfg, _) in loaded.items():
             sub = latent_dir / f"latent_{name}"

@@ -14,6 +14,7 @@ from torchrl.envs import TransformedEnv
 from dwqpp import keys
 from dwqpp.envs import layout
 from dwqpp.envs.commands import CommandCfg
+from dwqpp.envs.quadruped import QuadrupedEnv
 from dwqpp.envs.rotations import yaw_of
 from dwqpp.envs.sensors import SensorCfg
 from dwqpp.envs.terrain import TerrainCfg, single_tile_terrain
@@ -83,11 +84,13 @@ def _swap_sensor(s: SensorCfg, kind: str) -> SensorCfg:
 
 @torch.no_grad()
 def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int, seed: int = 0,
-                 env=None, keep_records: bool = False, physics: str = "randomized") -> dict:
+                 env=None, keep_records: bool = False, physics: str = "randomized",
+                 on_step: Callable[[QuadrupedEnv, TensorDictBase, int], None] | None = None) -> dict:
     """Simulate ``sc`` for N robots; returns per-robot metric tensors and their summary.
 
     With ``keep_records`` the raw [T, N, ...] records are returned too, with the latents (``z_p``, ``z_e``,
     ``z_pe`` when the policy writes them) and the feet (height above the terrain, contact) for gait analysis.
+    ``on_step(base_env, td, t)`` is called at every control step after the policy acted (videos: ``video.py``).
     """
     env = env if env is not None else scenario_env(cfg, sc, num_robots, seed, physics)
     base = quadruped(env)
@@ -100,10 +103,11 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
     rec: dict[str, list[torch.Tensor]] = {k: [] for k in ("x", "term", "cmd", "v", keys.V_HAT, "calf", "dist", "h",
                                                            keys.H_HAT, keys.Z_P, keys.Z_E, keys.Z_PE, "foot_h",
                                                            "overflow", "foot_contact")}
-    for _ in range(steps):
-        yaw = yaw_of(base.sim.qpos()[:, 3:7])
-        base.task.commands[:, 2] = (-0.5 * torch.atan2(yaw.sin(), yaw.cos())).clamp(-1.0, 1.0)   # hold heading +x
+    for t in range(steps):
+        hold_heading(base)
         td = policy(td)
+        if on_step is not None:
+            on_step(base, td, t)
         if keep_records:
             for k in (keys.Z_P, keys.Z_E, keys.Z_PE):
                 if k in td.keys():
@@ -132,6 +136,12 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
     if keep_records:
         out["records"] = r
     return out
+
+
+def hold_heading(base: QuadrupedEnv) -> None:
+    """Yaw-rate commands that turn every robot back to heading +x (a P controller, clamped at 1 rad/s)."""
+    yaw = yaw_of(base.sim.qpos()[:, 3:7])
+    base.task.commands[:, 2] = (-0.5 * torch.atan2(yaw.sin(), yaw.cos())).clamp(-1.0, 1.0)
 
 
 def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
