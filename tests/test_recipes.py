@@ -217,3 +217,18 @@ def test_stairs_preset_is_the_documented_command_line(monkeypatch: pytest.Monkey
              "--iterations", "3000"]
     assert recipe.parse(["--preset", "stairs"]) == recipe.parse(flags)
     assert recipe.parse(["--preset", "stairs"]) != recipe.parse([])
+
+
+def test_evaluate_videos_writes_a_clip_per_scenario_linked_from_the_report(tiny_checkpoint: Path,
+                                                                           tmp_path: Path) -> None:
+    import imageio.v2 as imageio
+
+    res = run("evaluate.py", str(tiny_checkpoint), "--names", "tiny", "--sets", "stairs_10", "--robots", "2",
+              "--physics", "nominal", "--videos", "--video-robots", "2", "--out-dir", str(tmp_path))
+    assert res.returncode == 0, res.stderr[-3000:]
+    clip = tmp_path / "videos" / "tiny_stairs_rise0.10_run0.3.mp4"
+    reader = imageio.get_reader(clip, format="FFMPEG")
+    assert reader.count_frames() == 250 and tuple(reader.get_meta_data()["size"]) == (640, 240)   # 10 s, 2 robots
+    assert "(videos/tiny_stairs_rise0.10_run0.3.mp4)" in (tmp_path / "report.md").read_text()
+    res = run("evaluate.py", str(tiny_checkpoint), "--robots", "2", "--videos", "--video-robots", "3")
+    assert res.returncode != 0 and "--video-robots must be in [1, min(--robots, 8)], got 3" in res.stderr
