@@ -57,7 +57,7 @@ def main() -> None:
     a = p.parse_args()
     if not 1 <= a.robots <= 4096:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
-    if not 1 <= a.video_robots <= min(a.robots, 8):
+    if a.videos and not 1 <= a.video_robots <= min(a.robots, 8):
         raise SystemExit(f"--video-robots must be in [1, min(--robots, 8)], got {a.video_robots}")
     names = a.names or [c.name if c.is_dir() else (c.parent.name or c.stem) for c in a.checkpoints]  # run folders too
     if not a.names and len(set(names)) != len(names):       # files of one folder: name them by folder and file

@@ -68,7 +68,10 @@ def main() -> None:
               (a.video is None or a.video.suffix in FORMATS, f"--video must end in one of {FORMATS}, got {a.video}"),
               (1 <= a.video_robots <= a.num_robots, f"--video-robots must be in [1, --num-robots], got "
                                                      f"{a.video_robots}"),
-              (1.0 <= a.fps <= 50.0, f"--fps must be in [1, 50], got {a.fps}")]
+              (1.0 <= a.fps <= 50.0, f"--fps must be in [1, 50], got {a.fps}"),
+              (0.1 <= a.seconds <= 120.0, f"--seconds must be in [0.1, 120], got {a.seconds}"),
+              (16 <= a.size[0] <= 3840 and 16 <= a.size[1] <= 2160, f"--size must be within 16-3840 x 16-2160 px, "
+                                                                     f"got {a.size[0]} x {a.size[1]}")]
     for ok, msg in checks:
         if not ok:
             raise SystemExit(msg)

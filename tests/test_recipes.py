@@ -230,5 +230,6 @@ def test_evaluate_videos_writes_a_clip_per_scenario_linked_from_the_report(tiny_
     reader = imageio.get_reader(clip, format="FFMPEG")
     assert reader.count_frames() == 250 and tuple(reader.get_meta_data()["size"]) == (640, 240)   # 10 s, 2 robots
     assert "(videos/tiny_stairs_rise0.10_run0.3.mp4)" in (tmp_path / "report.md").read_text()
-    res = run("evaluate.py", str(tiny_checkpoint), "--robots", "2", "--videos", "--video-robots", "3")
+    res = run("evaluate.py", str(tiny_checkpoint), "--robots", "2", "--videos", "--video-robots", "3",
+              "--out-dir", str(tmp_path / "no"))
     assert res.returncode != 0 and "--video-robots must be in [1, min(--robots, 8)], got 3" in res.stderr
