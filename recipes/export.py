@@ -18,7 +18,7 @@ def main() -> None:
     p.add_argument("checkpoint", type=Path)
     p.add_argument("--out-dir", type=Path, default=Path("export"))
     p.add_argument("--tolerance", type=float, default=1e-5,
-                   help="max |ONNX - PyTorch| action difference on inputs recorded from the policy")
+                   help="max |ONNX - PyTorch| difference of the action and v_hat on inputs recorded from the policy")
     p.add_argument("--check-robots", type=int, default=8,
                    help="robots whose observations (4 s on 10 cm stairs, every 20 steps) check the ONNX file")
     p.add_argument("--weights", choices=WEIGHTS, default="auto", help=WEIGHTS_HELP)
@@ -40,7 +40,7 @@ def main() -> None:
     for k, v in paths.items():
         print(f"{k:>12}: {v}")
     print(f"on {recorded[0].shape[0]} inputs recorded from the policy on 10 cm stairs: "
-          f"ONNX vs PyTorch max |action difference| = {err:.2e} (tolerance {args.tolerance:.0e})")
+          f"ONNX vs PyTorch max |difference| (action, v_hat) = {err:.2e} (tolerance {args.tolerance:.0e})")
     print(f"on {random_batch} standard-normal inputs (off the robot's distribution, actions up to 10-25): "
           f"{err_random:.2e}")
     if err > args.tolerance:

@@ -123,11 +123,16 @@ def test_export_onnx_reproduces_pytorch(tiny_checkpoint: Path, tmp_path: Path) -
     import json
 
     assert json.loads((tmp_path / "contract.json").read_text())["weights"] == "raw"   # which weights it holds
-    err = float(res.stdout.split("max |action difference| = ")[1].split()[0])
+    err = float(res.stdout.split("max |difference| (action, v_hat) = ")[1].split()[0])
     assert err < 1e-5
     scripted = torch.jit.load(str(tmp_path / "policy.pt"))
-    assert scripted(torch.zeros(2, 45), torch.zeros(2, 5, 45), torch.zeros(2, 80, 3),
-                    torch.ones(2, 80, dtype=torch.bool)).shape == (2, 12)
+    action, v_hat = scripted(torch.zeros(2, 45), torch.zeros(2, 5, 45), torch.zeros(2, 80, 3),
+                             torch.ones(2, 80, dtype=torch.bool))
+    assert action.shape == (2, 12) and v_hat.shape == (2, 3)
+    c = json.loads((tmp_path / "contract.json").read_text())
+    assert c["schema_version"] == 2 and list(c["outputs"]) == ["action", "v_hat"]
+    assert len(c["exteroception"]["sensor_pose_in_body"]) == 7
+    assert len(c["exteroception"]["ray_directions_in_sensor_frame"]) == c["exteroception"]["points_per_scan"]
 
 
 def test_recorded_inputs_are_the_policys_own(tiny_checkpoint: Path) -> None:

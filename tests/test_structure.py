@@ -16,7 +16,7 @@ PACKAGE = Path(__file__).resolve().parents[1] / "dwqpp"
 MAX_LINES = 300
 ALLOWED = {                    # package -> the packages it may import (dwqpp.keys, the key names, is for everyone)
     "keys": set(),
-    "deploy": set(),           # numpy only: runs on a robot's computer (tests/deploy/test_state.py imports it without torch)
+    "deploy": set(),           # numpy only, for a robot's computer (tests/deploy/test_state.py: no torch)
     "envs": {"keys"},
     "transforms": {"keys", "envs"},
     "modules": {"keys"},

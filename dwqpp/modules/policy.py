@@ -154,8 +154,25 @@ class DeployedPolicy(nn.Module):
         memory_age: Tensor | None = None,
     ) -> Tensor:
         """proprio [N, 45], proprio_history [N, H, 45], memory_points [N, K*P, 3], memory_mask [N, K*P] -> [N, 12]."""
+        return self.act(proprio, proprio_history, memory_points, memory_mask, memory_age)[0]
+
+    def act(self, proprio: Tensor, proprio_history: Tensor, memory_points: Tensor | None = None,
+            memory_mask: Tensor | None = None, memory_age: Tensor | None = None) -> tuple[Tensor, Tensor]:
+        """(action mean [N, 12], the estimated body velocity v_hat [N, 3]); the memory integrates v_hat (Eq. 3)."""
         if isinstance(self.encoder, DreamWaQEncoder):
             b = self.encoder(proprio_history, deterministic=True)
-            return self.actor(proprio, b.v_hat, b.z_p)
+            return self.actor(proprio, b.v_hat, b.z_p), b.v_hat
         c = self.encoder(proprio_history, memory_points, memory_mask, memory_age, deterministic=True)
-        return self.actor(proprio, c.v_hat, c.z_pe)
+        return self.actor(proprio, c.v_hat, c.z_pe), c.v_hat
+
+
+class ActionAndVelocity(nn.Module):
+    """The exported graph: :meth:`DeployedPolicy.act` as ``forward``, outputs (action, v_hat)."""
+
+    def __init__(self, policy: DeployedPolicy) -> None:
+        super().__init__()
+        self.policy = policy
+
+    def forward(self, proprio: Tensor, proprio_history: Tensor, memory_points: Tensor | None = None,
+                memory_mask: Tensor | None = None) -> tuple[Tensor, Tensor]:
+        return self.policy.act(proprio, proprio_history, memory_points, memory_mask)
