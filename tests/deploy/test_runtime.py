@@ -13,19 +13,6 @@ import torch
 from dwqpp.deploy import Runtime
 from dwqpp.envs.quadruped import QuadrupedEnv
 from dwqpp.envs.terrain import TerrainCfg
-from dwqpp.training.checkpoint import read_policy
-from dwqpp.training.export import export
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-@pytest.fixture(scope="module")
-def exports(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, object]]:
-    out = {}
-    for name in ("dreamwaqpp", "dreamwaq_blind"):
-        state, cfg, _ = read_policy(ROOT / "checkpoints" / name)
-        out[name] = (export(cfg, state, tmp_path_factory.mktemp(name))["onnx"].parent, cfg)
-    return out
 
 
 def _drive(export_dir: Path, cfg, steps: int = 150, vx: float = 0.5) -> tuple[float, bool]:

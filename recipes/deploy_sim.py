@@ -1,0 +1,116 @@
+"""Sim-to-sim: the deployment runtime drives a MuJoCo model of its own over a course, without ``dwqpp.envs``.
+
+    python recipes/deploy_sim.py checkpoints/dreamwaqpp checkpoints/dreamwaq_blind --out-dir runs/deploy_sim
+    python recipes/deploy_sim.py CKPT --model my_go1.xml --joint-map map.json --models nominal --courses stairs
+
+Each checkpoint is exported (``recipes/export.py``'s files, under ``--out-dir``) and run through
+``dwqpp.deploy.Runtime`` (ONNX, numpy history and memory) and ``dwqpp.deploy.bridge`` (the robot MJCF given by
+``--model`` with torque motors, a 200 Hz PD loop of the contract's gains, its own ray casts at the contract's sensor
+pose). ``--models``: ``nominal`` (the MJCF as it is, 5 ms timestep, Newton), ``perturbed`` (trunk mass +20 %,
+armature x2, friction 0.6, CG solver, 2.5 ms timestep) or both. ``--runs`` robots per course start at spread lateral
+offsets and headings; the courses: ``flat`` (20 s, success = no fall), ``stairs`` (10 steps of ``--rise`` and 0.3 m
+treads, success = the last step within 10 s, as the evaluation's flight) and ``slope`` (12 degrees over 3 m, success =
+4.5 m within 12 s). Writes ``results.json``, ``report.md`` and a rerun recording of the first run of each course
+(``deploy_sim.rrd``: the course boxes, the base trajectory, commanded and true forward velocity).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from dwqpp.deploy import Runtime
+from dwqpp.deploy.bridge import COURSES, Bridge, build_model, course
+from dwqpp.training.checkpoint import CheckpointError, read_policy
+from dwqpp.training.export import export
+
+DEFAULT_MODEL = Path(__file__).resolve().parents[1] / "dwqpp" / "envs" / "assets" / "go1.xml"
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("checkpoints", type=Path, nargs="+")
+    p.add_argument("--names", nargs="*", default=None)
+    p.add_argument("--model", type=Path, default=DEFAULT_MODEL, help="robot MJCF (root body 'trunk')")
+    p.add_argument("--joint-map", type=Path, default=None, help="JSON {contract joint name: model joint name}")
+    p.add_argument("--models", choices=("nominal", "perturbed", "both"), default="both")
+    p.add_argument("--courses", nargs="+", choices=COURSES, default=list(COURSES))
+    p.add_argument("--rise", type=float, default=0.10, help="stair rise [m]")
+    p.add_argument("--runs", type=int, default=16)
+    p.add_argument("--vx", type=float, default=0.5)
+    p.add_argument("--out-dir", type=Path, default=Path("runs/deploy_sim"))
+    a = p.parse_args()
+    names = a.names or [c.name if c.is_dir() else (c.parent.name or c.stem) for c in a.checkpoints]
+    if len(names) != len(a.checkpoints):
+        raise SystemExit(f"--names needs one name per checkpoint ({len(a.checkpoints)}), got {len(names)}")
+    if not a.model.is_file():
+        raise SystemExit(f"--model {a.model} is not a file")
+    if not 1 <= a.runs <= 256 or not 0.0 < a.vx <= 1.5 or not 0.0 < a.rise <= 0.3:
+        raise SystemExit("--runs must be in [1, 256], --vx in (0, 1.5] m/s, --rise in (0, 0.3] m")
+    joint_map = json.loads(a.joint_map.read_text()) if a.joint_map else None
+    try:
+        loaded = [read_policy(c) for c in a.checkpoints]
+    except (CheckpointError, ValueError) as e:
+        raise SystemExit(str(e)) from None
+    import rerun as rr
+
+    a.out_dir.mkdir(parents=True, exist_ok=True)
+    rr.init("dwqpp_deploy_sim")
+    rr.save(str(a.out_dir / "deploy_sim.rrd"))
+    models = ["nominal", "perturbed"] if a.models == "both" else [a.models]
+    results: dict = {"model": str(a.model), "runs": a.runs, "vx": a.vx, "rise": a.rise, "results": {}}
+    for name, (state, cfg, _) in zip(names, loaded, strict=True):
+        rt = Runtime(export(cfg, state, a.out_dir / f"export_{name}")["onnx"].parent)
+        for variant in models:
+            for cname in a.courses:
+                c = course(cname, rise=a.rise)
+                bridge = Bridge(build_model(str(a.model), c, perturb=variant == "perturbed"), rt, joint_map)
+                runs = []
+                for i in range(a.runs):
+                    y0 = 0.8 * (i / max(a.runs - 1, 1) - 0.5)                 # spread over +-0.4 m
+                    runs.append(bridge.run(c, vx=a.vx, y0=y0, yaw0=0.15 * np.sin(2.4 * i), seed=i))
+                    if i == 0:
+                        _log_run(rr, f"{name}/{variant}/{cname}", bridge)
+                row = {"success_rate": float(np.mean([r["success"] for r in runs])),
+                       "fall_rate": float(np.mean([r["fell"] for r in runs])),
+                       "track_err_x": float(np.mean([r["track_err_x"] for r in runs])), "per_run": runs}
+                results["results"].setdefault(name, {}).setdefault(variant, {})[cname] = row
+                print(f"{name:>16} {variant:>9} {cname:>6}: success {100 * row['success_rate']:5.1f} %, falls "
+                      f"{100 * row['fall_rate']:5.1f} %, |v_x - command| {row['track_err_x']:.3f} m/s")
+    (a.out_dir / "results.json").write_text(json.dumps(results, indent=1))
+    lines = [f"# Sim-to-sim ({a.model.name}, {a.runs} runs per course, command {a.vx} m/s)", "",
+             "    python recipes/deploy_sim.py " + " ".join(sys.argv[1:]), "",
+             "| policy | model | course | success [%] | falls [%] | mean abs(v_x - command) [m/s] |",
+             "|---|---|---|---|---|---|"]
+    for name, by_model in results["results"].items():
+        for variant, by_course in by_model.items():
+            for cname, row in by_course.items():
+                lines.append(f"| {name} | {variant} | {cname} | {100 * row['success_rate']:.1f} | "
+                             f"{100 * row['fall_rate']:.1f} | {row['track_err_x']:.3f} |")
+    (a.out_dir / "report.md").write_text("\n".join(lines) + "\n")
+    print(f"wrote {a.out_dir / 'results.json'}, {a.out_dir / 'report.md'} and {a.out_dir / 'deploy_sim.rrd'}")
+
+
+def _log_run(rr, path: str, bridge: Bridge) -> None:
+    """The course's boxes and the first run's base trajectory (replayed: the bridge keeps the last run's states)."""
+    m = bridge.model
+    boxes = [g for g in range(m.ngeom) if m.geom_type[g] == 6 and m.geom_bodyid[g] == 0]     # mjGEOM_BOX
+    if boxes:
+        quats = [rr.Quaternion(xyzw=[q[1], q[2], q[3], q[0]]) for q in m.geom_quat[boxes]]
+        rr.log(f"{path}/course", rr.Boxes3D(centers=m.geom_pos[boxes], half_sizes=m.geom_size[boxes],
+                                            quaternions=quats), static=True)
+    traj = np.array(bridge.trajectory)
+    if len(traj):
+        rr.log(f"{path}/base", rr.LineStrips3D([traj[:, :3]]), static=True)
+        for k, (_, _, _, v, cmd) in enumerate(traj):
+            rr.set_time("step", sequence=k)
+            rr.log(f"{path}/vx/true", rr.Scalars(float(v)))
+            rr.log(f"{path}/vx/command", rr.Scalars(float(cmd)))
+
+
+if __name__ == "__main__":
+    main()
