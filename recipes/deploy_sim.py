@@ -6,8 +6,9 @@
 Each checkpoint is exported (``recipes/export.py``'s files, under ``--out-dir``) and run through
 ``dwqpp.deploy.Runtime`` (ONNX, numpy history and memory) and ``dwqpp.deploy.bridge`` (the robot MJCF given by
 ``--model`` with torque motors, a 200 Hz PD loop of the contract's gains, its own ray casts at the contract's sensor
-pose). ``--models``: ``nominal`` (the MJCF as it is, 5 ms timestep, Newton), ``perturbed`` (trunk mass +20 %,
-armature x2, friction 0.6, CG solver, 2.5 ms timestep) or both. ``--runs`` robots per course start at spread lateral
+pose). ``--models``: ``nominal`` (the MJCF with the contract's simulator settings: 5 ms timestep, Newton with the
+training's iterations), ``perturbed`` (trunk mass +20 %, armature x2, friction 0.6, CG solver, 2.5 ms timestep) or
+both. ``--runs`` robots per course start at spread lateral
 offsets and headings; the courses: ``flat`` (20 s, success = no fall), ``stairs`` (10 steps of ``--rise`` and 0.3 m
 treads, success = the last step within 10 s, as the evaluation's flight) and ``slope`` (12 degrees over 3 m, success =
 4.5 m within 12 s). Writes ``results.json``, ``report.md`` and a rerun recording of the first run of each course
@@ -41,7 +42,8 @@ def main() -> None:
     p.add_argument("--courses", nargs="+", choices=COURSES, default=list(COURSES))
     p.add_argument("--rise", type=float, default=0.10, help="stair rise [m]")
     p.add_argument("--runs", type=int, default=16)
-    p.add_argument("--vx", type=float, default=0.5)
+    p.add_argument("--vx", type=float, default=None, help="forward command [m/s] (default: flat and slope 0.5, "
+                   "stairs 0.6 as the evaluation's flight)")
     p.add_argument("--out-dir", type=Path, default=Path("runs/deploy_sim"))
     a = p.parse_args()
     names = a.names or [c.name if c.is_dir() else (c.parent.name or c.stem) for c in a.checkpoints]
@@ -49,7 +51,7 @@ def main() -> None:
         raise SystemExit(f"--names needs one name per checkpoint ({len(a.checkpoints)}), got {len(names)}")
     if not a.model.is_file():
         raise SystemExit(f"--model {a.model} is not a file")
-    if not 1 <= a.runs <= 256 or not 0.0 < a.vx <= 1.5 or not 0.0 < a.rise <= 0.3:
+    if not 1 <= a.runs <= 256 or not (a.vx is None or 0.0 < a.vx <= 1.5) or not 0.0 < a.rise <= 0.3:
         raise SystemExit("--runs must be in [1, 256], --vx in (0, 1.5] m/s, --rise in (0, 0.3] m")
     joint_map = json.loads(a.joint_map.read_text()) if a.joint_map else None
     try:
@@ -68,7 +70,8 @@ def main() -> None:
         for variant in models:
             for cname in a.courses:
                 c = course(cname, rise=a.rise)
-                bridge = Bridge(build_model(str(a.model), c, perturb=variant == "perturbed"), rt, joint_map)
+                model = build_model(str(a.model), c, perturb=variant == "perturbed", simulator=rt.contract["simulator"])
+                bridge = Bridge(model, rt, joint_map)
                 runs = []
                 for i in range(a.runs):
                     y0 = 0.8 * (i / max(a.runs - 1, 1) - 0.5)                 # spread over +-0.4 m
@@ -82,7 +85,7 @@ def main() -> None:
                 print(f"{name:>16} {variant:>9} {cname:>6}: success {100 * row['success_rate']:5.1f} %, falls "
                       f"{100 * row['fall_rate']:5.1f} %, |v_x - command| {row['track_err_x']:.3f} m/s")
     (a.out_dir / "results.json").write_text(json.dumps(results, indent=1))
-    lines = [f"# Sim-to-sim ({a.model.name}, {a.runs} runs per course, command {a.vx} m/s)", "",
+    lines = [f"# Sim-to-sim ({a.model.name}, {a.runs} runs per course)", "",
              "    python recipes/deploy_sim.py " + " ".join(sys.argv[1:]), "",
              "| policy | model | course | success [%] | falls [%] | mean abs(v_x - command) [m/s] |",
              "|---|---|---|---|---|---|"]

@@ -28,6 +28,7 @@ class Course:
 
     name: str
     seconds: float
+    vx: float = 0.5                       # forward command [m/s]
     goal_x: float | None = None           # None: success = no fall for ``seconds``
     goal_s: float = 10.0
     rise: float = 0.10                    # stairs: 10 steps of this rise and 0.3 m treads from 1 m ahead
@@ -35,17 +36,22 @@ class Course:
 
 
 def course(name: str, *, rise: float = 0.10, seconds: float | None = None) -> Course:
+    """``flat`` (20 s at 0.5 m/s), ``stairs`` (the evaluation's flight: 0.6 m/s, last step within 10 s), ``slope``."""
     if name == "flat":
         return Course(name="flat", seconds=seconds or 20.0)
     if name == "stairs":
-        return Course(name="stairs", seconds=seconds or 10.0, goal_x=1.0 + 9 * 0.3 + 0.15, rise=rise)
+        return Course(name="stairs", seconds=seconds or 10.0, vx=0.6, goal_x=1.0 + 9 * 0.3 + 0.15, rise=rise)
     if name == "slope":
         return Course(name="slope", seconds=seconds or 12.0, goal_x=4.5, goal_s=12.0)
     raise ValueError(f"course must be one of {COURSES}, got {name!r}")
 
 
-def build_model(mjcf: str, c: Course, *, perturb: bool = False):
-    """The robot of ``mjcf`` (root body ``trunk``, free-floating, torque motors) on course ``c``; an MjModel."""
+def build_model(mjcf: str, c: Course, *, perturb: bool = False, simulator: dict | None = None):
+    """The robot of ``mjcf`` (root body ``trunk``, free-floating, torque motors) on course ``c``; an MjModel.
+
+    ``simulator``: the contract's ``simulator`` entry (timestep, solver iterations, friction cone of training);
+    without it, the MJCF's options. ``perturb`` then changes the solver (CG) and the timestep (2.5 ms).
+    """
     import mujoco
 
     spec = mujoco.MjSpec.from_file(mjcf)
@@ -68,7 +74,12 @@ def build_model(mjcf: str, c: Course, *, perturb: bool = False):
                    pos=[2.5, 0, 1.5 * np.tan(th) - 0.01], euler=[0, -th, 0], group=0)
         w.add_geom(type=mujoco.mjtGeom.mjGEOM_BOX, size=[4.0, 3.0, 3.0 * np.tan(th) / 2],
                    pos=[8.0, 0, 3.0 * np.tan(th) / 2], group=0)
-    spec.option.timestep = 0.0025 if perturb else 0.005
+    if simulator is not None:
+        spec.option.timestep = simulator["timestep_s"]
+        spec.option.iterations, spec.option.ls_iterations = simulator["solver_iterations"], simulator["ls_iterations"]
+        spec.option.cone = getattr(mujoco.mjtCone, f"mjCONE_{simulator['cone'].upper()}")
+    if perturb:
+        spec.option.timestep = 0.0025
     model = spec.compile()
     if perturb:
         trunk = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "trunk")
@@ -125,9 +136,11 @@ class Bridge:
         pts = (R.T @ (o + np.clip(dist, 0, None)[:, None] * dirs - x).T).T
         return np.where(hit[:, None], pts, 0.0).astype(np.float32), hit
 
-    def run(self, c: Course, *, vx: float = 0.5, y0: float = 0.0, yaw0: float = 0.0, seed: int = 0) -> dict:
-        """Walk course ``c`` from (0, y0) heading yaw0 with forward command ``vx``; success, fall, tracking error."""
+    def run(self, c: Course, *, vx: float | None = None, y0: float = 0.0, yaw0: float = 0.0, seed: int = 0) -> dict:
+        """Walk course ``c`` from (0, y0) heading yaw0 with forward command ``vx`` (default: the course's); success,
+        fall, tracking error."""
         mj, m, d, rt = self.mj, self.model, self.data, self.rt
+        vx = c.vx if vx is None else vx
         rng = np.random.default_rng(seed)
         mj.mj_resetData(m, d)
         d.qpos[:3] = [0.0, y0, 0.35]
