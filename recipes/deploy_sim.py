@@ -12,7 +12,8 @@ both. ``--runs`` robots per course start at spread lateral
 offsets and headings; the courses: ``flat`` (20 s, success = no fall), ``stairs`` (10 steps of ``--rise`` and 0.3 m
 treads, success = the last step within 10 s, as the evaluation's flight) and ``slope`` (12 degrees over 3 m, success =
 4.5 m within 12 s). Writes ``results.json``, ``report.md`` and a rerun recording of the first run of each course
-(``deploy_sim.rrd``: the course boxes, the base trajectory, commanded and true forward velocity).
+(``deploy_sim.rrd``: the course boxes, the robot's meshes moving with its bodies, the base trajectory, commanded
+and true forward velocity).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import numpy as np
 
 from dwqpp.deploy import Runtime
 from dwqpp.deploy.bridge import COURSES, Bridge, build_model, course
+from dwqpp.evaluation.scene_view import BodyPoses, robot_meshes
 from dwqpp.training.checkpoint import CheckpointError, read_policy
 from dwqpp.training.export import export
 
@@ -99,8 +101,15 @@ def main() -> None:
 
 
 def _log_run(rr, path: str, bridge: Bridge) -> None:
-    """The course's boxes and the first run's base trajectory (replayed: the bridge keeps the last run's states)."""
+    """The course's boxes, the robot's geoms as meshes moving with its bodies, the base trajectory and the forward
+    velocity of the run just finished (replayed from the bridge's log of it)."""
     m = bridge.model
+    meshes = robot_meshes(m, bridge.trunk)
+    for b, mesh in meshes.items():
+        rr.log(f"{path}/robot/{m.body(b).name}", rr.Mesh3D(vertex_positions=np.asarray(mesh.vertices, np.float32),
+                                                             triangle_indices=np.asarray(mesh.faces, np.uint32),
+                                                             albedo_factor=[0.95, 0.55, 0.2]), static=True)
+    poses = BodyPoses(m)
     boxes = [g for g in range(m.ngeom) if m.geom_type[g] == 6 and m.geom_bodyid[g] == 0]     # mjGEOM_BOX
     if boxes:
         quats = [rr.Quaternion(xyzw=[q[1], q[2], q[3], q[0]]) for q in m.geom_quat[boxes]]
@@ -109,8 +118,11 @@ def _log_run(rr, path: str, bridge: Bridge) -> None:
     traj = np.array(bridge.trajectory)
     if len(traj):
         rr.log(f"{path}/base", rr.LineStrips3D([traj[:, :3]]), static=True)
-        for k, (_, _, _, v, cmd) in enumerate(traj):
+        for k, ((_, _, _, v, cmd), qpos) in enumerate(zip(traj, bridge.qpos_log, strict=True)):
             rr.set_time("step", sequence=k)
+            xpos, xmat = poses(qpos)
+            for b in meshes:
+                rr.log(f"{path}/robot/{m.body(b).name}", rr.Transform3D(translation=xpos[b], mat3x3=xmat[b]))
             rr.log(f"{path}/vx/true", rr.Scalars(float(v)))
             rr.log(f"{path}/vx/command", rr.Scalars(float(cmd)))
 
