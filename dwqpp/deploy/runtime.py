@@ -57,7 +57,7 @@ class Runtime:
         self.contract, self.n = c, num_robots
         opts = ort.SessionOptions()
         opts.intra_op_num_threads, opts.inter_op_num_threads = threads, 1
-        self.session = ort.InferenceSession(str(export_dir / "policy.onnx"), opts, providers=["CPUExecutionProvider"])
+        self.policy = ort.InferenceSession(str(export_dir / "policy.onnx"), opts, providers=["CPUExecutionProvider"])
         self.inputs, self.dt = c["inputs"], 1.0 / c["control_rate_hz"]
         self.q0 = np.asarray(c["default_pose_rad"], np.float32)
         self.range = np.asarray(c["joint_range_rad"], np.float32)                     # [12, 2]
@@ -146,7 +146,7 @@ class Runtime:
             feeds = {self.inputs[2]: mem_pts, self.inputs[3]: mem_mask}
         hist = self.history.push(o) if self.started else self.history.reset(o)
         self.started = True
-        out = self.session.run(["action", "v_hat"], {self.inputs[0]: o, self.inputs[1]: hist, **feeds})
+        out = self.policy.run(["action", "v_hat"], {self.inputs[0]: o, self.inputs[1]: hist, **feeds})
         action, v_hat = np.asarray(out[0], np.float32), np.asarray(out[1], np.float32)   # [N, 12], [N, 3]
         if not (np.isfinite(action).all() and np.isfinite(v_hat).all()):
             f.policy_nonfinite = True

@@ -12,7 +12,7 @@ from dwqpp.training.export import export
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def exports(tmp_path_factory: pytest.TempPathFactory) -> dict[str, tuple[Path, object]]:
     out = {}
     for name in ("dreamwaqpp", "dreamwaq_blind"):
