@@ -27,7 +27,8 @@ import numpy as np
 
 from dwqpp.deploy import Runtime
 from dwqpp.deploy.bridge import COURSES, Bridge, build_model, course
-from dwqpp.evaluation.scene_view import BodyPoses, robot_meshes
+from dwqpp.evaluation.play_log import log_robot_meshes, log_robot_poses
+from dwqpp.evaluation.scene_view import BodyPoses
 from dwqpp.training.checkpoint import CheckpointError, read_policy
 from dwqpp.training.export import export
 
@@ -79,7 +80,7 @@ def main() -> None:
                     y0 = 0.8 * (i / max(a.runs - 1, 1) - 0.5)                 # spread over +-0.4 m
                     runs.append(bridge.run(c, vx=a.vx, y0=y0, yaw0=0.15 * np.sin(2.4 * i), seed=i))
                     if i == 0:
-                        _log_run(rr, f"{name}/{variant}/{cname}", bridge)
+                        _log_run(rr, f"{name}/{variant}/{cname}", bridge, c.vx if a.vx is None else a.vx)
                 row = {"success_rate": float(np.mean([r["success"] for r in runs])),
                        "fall_rate": float(np.mean([r["fell"] for r in runs])),
                        "track_err_x": float(np.mean([r["track_err_x"] for r in runs])), "per_run": runs}
@@ -100,31 +101,24 @@ def main() -> None:
     print(f"wrote {a.out_dir / 'results.json'}, {a.out_dir / 'report.md'} and {a.out_dir / 'deploy_sim.rrd'}")
 
 
-def _log_run(rr, path: str, bridge: Bridge) -> None:
+def _log_run(rr, path: str, bridge: Bridge, vx: float) -> None:
     """The course's boxes, the robot's geoms as meshes moving with its bodies, the base trajectory and the forward
-    velocity of the run just finished (replayed from the bridge's log of it)."""
+    velocity (command ``vx``) of the run just finished (replayed from the bridge's log of it)."""
     m = bridge.model
-    meshes = robot_meshes(m, bridge.trunk)
-    for b, mesh in meshes.items():
-        rr.log(f"{path}/robot/{m.body(b).name}", rr.Mesh3D(vertex_positions=np.asarray(mesh.vertices, np.float32),
-                                                             triangle_indices=np.asarray(mesh.faces, np.uint32),
-                                                             albedo_factor=[0.95, 0.55, 0.2]), static=True)
+    names = log_robot_meshes([f"{path}/robot"], m, bridge.trunk)
     poses = BodyPoses(m)
     boxes = [g for g in range(m.ngeom) if m.geom_type[g] == 6 and m.geom_bodyid[g] == 0]     # mjGEOM_BOX
     if boxes:
         quats = [rr.Quaternion(xyzw=[q[1], q[2], q[3], q[0]]) for q in m.geom_quat[boxes]]
         rr.log(f"{path}/course", rr.Boxes3D(centers=m.geom_pos[boxes], half_sizes=m.geom_size[boxes],
                                             quaternions=quats), static=True)
-    traj = np.array(bridge.trajectory)
-    if len(traj):
-        rr.log(f"{path}/base", rr.LineStrips3D([traj[:, :3]]), static=True)
-        for k, ((_, _, _, v, cmd), qpos) in enumerate(zip(traj, bridge.qpos_log, strict=True)):
+    if bridge.qpos_log:
+        rr.log(f"{path}/base", rr.LineStrips3D([np.array(bridge.qpos_log)[:, :3]]), static=True)
+        for k, (qpos, v) in enumerate(zip(bridge.qpos_log, bridge.vx_log, strict=True)):
             rr.set_time("step", sequence=k)
-            xpos, xmat = poses(qpos)
-            for b in meshes:
-                rr.log(f"{path}/robot/{m.body(b).name}", rr.Transform3D(translation=xpos[b], mat3x3=xmat[b]))
-            rr.log(f"{path}/vx/true", rr.Scalars(float(v)))
-            rr.log(f"{path}/vx/command", rr.Scalars(float(cmd)))
+            log_robot_poses(f"{path}/robot", names, *poses(qpos))
+            rr.log(f"{path}/vx/true", rr.Scalars(v))
+            rr.log(f"{path}/vx/command", rr.Scalars(vx))
 
 
 if __name__ == "__main__":

@@ -121,8 +121,8 @@ class Bridge:
             self.scan_every = round(c["control_rate_hz"] / e["sensor_rate_hz"])
         self.pd_steps = max(1, round((1.0 / c["pd_rate_hz"]) / model.opt.timestep))
         self.substeps = round(c["pd_rate_hz"] / c["control_rate_hz"])
-        self.trajectory: list[tuple[float, float, float, float, float]] = []   # last run: x, y, z, v_x, command
-        self.qpos_log: list[np.ndarray] = []                                   # last run: qpos per control step
+        self.qpos_log: list[np.ndarray] = []            # last run, per control step: qpos [nq]
+        self.vx_log: list[float] = []                   # and the body-frame forward velocity [m/s]
 
     def _scan(self) -> tuple[np.ndarray, np.ndarray]:
         """Ray casts against the world's geoms (group 0): points in the body frame [P, 3] and hits [P]."""
@@ -151,7 +151,7 @@ class Bridge:
         rt.reset()
         dt = rt.dt
         steps, fell, reached, err = round(c.seconds / dt), False, None, []
-        self.trajectory, self.qpos_log = [], []
+        self.qpos_log, self.vx_log = [], []
         for k in range(steps):
             quat = d.qpos[3:7].copy()
             yaw = np.arctan2(2 * (quat[0] * quat[3] + quat[1] * quat[2]), 1 - 2 * (quat[2] ** 2 + quat[3] ** 2))
@@ -170,9 +170,8 @@ class Bridge:
             R = quat_to_matrix(d.qpos[3:7].astype(np.float32))
             v_body = R.T @ d.qvel[:3]
             err.append(abs(float(v_body[0]) - vx))
-            x, y, z = (float(v) for v in d.qpos[:3])
-            self.trajectory.append((x, y, z, float(v_body[0]), vx))
             self.qpos_log.append(d.qpos.copy())
+            self.vx_log.append(float(v_body[0]))
             if R[2, 2] < np.cos(1.0) or not np.isfinite(d.qpos).all():              # tilt past 1 rad: a fall
                 fell = True
                 break

@@ -18,7 +18,7 @@ from dwqpp.envs.config import QuadrupedCfg
 from dwqpp.envs.observations import GRAVITY_WORLD
 from dwqpp.envs.raycast import raycast_height_function
 from dwqpp.envs.rotations import quat_to_matrix
-from dwqpp.envs.scene import build_scene
+from dwqpp.envs.scene import build_scene, sensor_pose_in_body
 from dwqpp.envs.sensors import livox_rays, sensor_rays
 from dwqpp.envs.terrain import TerrainData
 from dwqpp.envs.terrain_height import height_at_packed, pack_cells
@@ -50,9 +50,7 @@ class QuadrupedPhysics:
         self._cells = pack_cells(torch.tensor(terrain.hfield, **f32),
                                  torch.tensor(terrain.box_raster, **f32))                # [R-1, C-1, 5]
         self._rays = sensor_rays(cfg.sensor).to(dev)                                    # [P, 3] sensor frame
-        cam_pos = torch.as_tensor(model.site_pos[index.camera_site], **f32)
-        cam_quat = torch.as_tensor(model.site_quat[index.camera_site], **f32)
-        self.sensor_pose = torch.cat((cam_pos, cam_quat))                               # [7] body frame
+        self.sensor_pose = torch.as_tensor(sensor_pose_in_body(model, index), **f32)    # [7] body frame
         self.tile_origins = torch.tensor(terrain.tile_origins, **f32)                   # [L, C, 3]
         self.boxes = torch.tensor(terrain.boxes, **f32)                                # [M, 6]
         self._box_grid = (build_box_grid(self.boxes, cfg.box_slots.window)             # [Gx, Gy, L] lists

@@ -17,6 +17,7 @@ import torch
 from torch import Tensor
 
 from dwqpp.envs import rewards as R
+from dwqpp.envs.observations import all_finite
 
 
 @dataclass(eq=False)
@@ -120,7 +121,7 @@ class RewardTerms:
         values = [self.terms[n](x, self.cfg) if self.weights[i] != 0 else self._zero for i, n in enumerate(self.names)]
         weighted = torch.stack(values, -1) * self.weights                          # [N, K], x dt
         reward = weighted.sum(-1)                                                  # [N]
-        if bool(torch.isfinite(weighted.sum())):
+        if all_finite(weighted):
             self._sums += weighted.mean(0).double()
         else:                                                                      # blown-up robots are reset
             ok = torch.isfinite(weighted).all(-1)

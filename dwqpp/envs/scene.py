@@ -140,6 +140,12 @@ def build_scene(robot: RobotSpec, terrain: TerrainData, physics: PhysicsCfg,
     return model, index
 
 
+def sensor_pose_in_body(model: mujoco.MjModel, index: SceneIndex) -> np.ndarray:
+    """The exteroceptive sensor's pose in the trunk frame (the camera site is the trunk's), [7]:
+    x, y, z [m], then the quaternion (w, x, y, z)."""
+    return np.concatenate((model.site_pos[index.camera_site], model.site_quat[index.camera_site]))
+
+
 def model_facts(robot: RobotSpec, physics: PhysicsCfg) -> dict[str, list]:
     """What a deployment needs from the robot's MJCF, as numbers: the exteroceptive sensor's pose in the trunk frame
     (x, y, z, qw, qx, qy, qz), and the range [rad] and armature [kg m^2] of the actuated joints, in action order."""
@@ -148,14 +154,8 @@ def model_facts(robot: RobotSpec, physics: PhysicsCfg) -> dict[str, list]:
     terrain = single_tile_terrain("flat", cfg=TerrainCfg(num_levels=1, num_cols=1, tile_size=4.0, border_size=1.0,
                                                          platform_size=1.0), rng=np.random.default_rng(0))
     model, index = build_scene(robot, terrain, physics)
-    data = mujoco.MjData(model)
-    mujoco.mj_kinematics(model, data)
-    r_b = data.xmat[index.trunk_body].reshape(3, 3)
-    pos = r_b.T @ (data.site_xpos[index.camera_site] - data.xpos[index.trunk_body])
-    quat = np.zeros(4)
-    mujoco.mju_mat2Quat(quat, (r_b.T @ data.site_xmat[index.camera_site].reshape(3, 3)).ravel())
     dofs = index.joint_qvel                                          # [12] dof addresses, action order
     jids = [int(model.dof_jntid[d]) for d in dofs]
-    return {"sensor_pose_in_body": [float(v) for v in (*pos, *quat)],
+    return {"sensor_pose_in_body": [float(v) for v in sensor_pose_in_body(model, index)],
             "joint_range_rad": [[float(v) for v in model.jnt_range[j]] for j in jids],
             "armature": [float(model.dof_armature[d]) for d in dofs]}

@@ -8,6 +8,7 @@ its pose every step), ``world/memory`` (the exteroceptive memory in the world fr
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -29,6 +30,26 @@ def blueprint() -> rrb.Blueprint:
                                         column_shares=[3, 1]), collapse_panels=True)
 
 
+def log_robot_meshes(paths: Sequence[str], model, first_body: int) -> dict[int, str]:
+    """Log the geoms of bodies ``first_body``.. of ``model`` as static meshes under each ``path/<body>`` (one robot
+    per path); returns the entity name of each body (without the mjcf prefix), for :func:`log_robot_poses`."""
+    names = {}
+    for b, m in robot_meshes(model, first_body).items():
+        names[b] = (model.body(b).name or f"body{b}").split("/")[-1]
+        mesh = rr.Mesh3D(vertex_positions=np.asarray(m.vertices, np.float32),
+                         triangle_indices=np.asarray(m.faces, np.uint32),
+                         vertex_normals=np.asarray(m.vertex_normals, np.float32), albedo_factor=[0.95, 0.55, 0.2])
+        for path in paths:
+            rr.log(f"{path}/{names[b]}", mesh, static=True)
+    return names
+
+
+def log_robot_poses(path: str, names: dict[int, str], xpos: np.ndarray, xmat: np.ndarray) -> None:
+    """Log each body's world pose (xpos [nbody, 3], xmat [nbody, 3, 3]) under ``path/<body>``."""
+    for b, name in names.items():
+        rr.log(f"{path}/{name}", rr.Transform3D(translation=xpos[b], mat3x3=xmat[b]))
+
+
 class RerunLog:
     """Writes one recording of ``env``'s robots to ``path`` (and a viewer with ``spawn``)."""
 
@@ -43,16 +64,8 @@ class RerunLog:
                                            albedo_factor=[0.6, 0.63, 0.67]), static=True)
         model = render_model(env)
         self.poses = BodyPoses(model)
-        first = env.index.trunk_body
-        self.meshes = robot_meshes(model, first)
-        self.names = {b: (model.body(b).name or f"body{b}").split("/")[-1] for b in self.meshes}   # no mjcf prefix
-        for i in range(env.cfg.num_envs):
-            for b, m in self.meshes.items():
-                rr.log(f"world/robots/{i}/{self.names[b]}",
-                       rr.Mesh3D(vertex_positions=np.asarray(m.vertices, np.float32),
-                                 triangle_indices=np.asarray(m.faces, np.uint32),
-                                 vertex_normals=np.asarray(m.vertex_normals, np.float32),
-                                 albedo_factor=[0.95, 0.55, 0.2]), static=True)
+        self.names = log_robot_meshes([f"world/robots/{i}" for i in range(env.cfg.num_envs)], model,
+                                      env.index.trunk_body)
 
     def step(self, t: int, td) -> None:
         """Log step ``t``: body poses from the env's state, memory, height maps and velocities from ``td``."""
@@ -60,9 +73,7 @@ class RerunLog:
         rr.set_time("step", sequence=t)
         qpos = env.sim.qpos()                                           # [N, nq]
         for i, q in enumerate(qpos.double().cpu().numpy()):
-            xpos, xmat = self.poses(q)
-            for b in self.meshes:
-                rr.log(f"world/robots/{i}/{self.names[b]}", rr.Transform3D(translation=xpos[b], mat3x3=xmat[b]))
+            log_robot_poses(f"world/robots/{i}", self.names, *self.poses(q))
         rot, pos = quat_to_matrix(qpos[:, 3:7]), qpos[:, :3]
         if keys.MEMORY_POINTS in td.keys():
             pts = torch.einsum("nij,npj->npi", rot, td[keys.MEMORY_POINTS]) + pos[:, None]

@@ -14,7 +14,7 @@ from dwqpp.evaluation.runner import checkpoint_policy, scenario_env
 from dwqpp.evaluation.scenarios import linear_stairs
 from dwqpp.training.build import quadruped
 from dwqpp.training.config import TrainCfg
-from dwqpp.training.export import contract
+from dwqpp.training.export import input_names
 
 
 @torch.no_grad()
@@ -34,7 +34,7 @@ def recorded_inputs(cfg: TrainCfg, model_state: dict, *, num_robots: int = 8, se
         raise ValueError(f"every must be >= 1 control step, got {every}")
     env = scenario_env(cfg, linear_stairs(0.10, seconds=max(seconds, 1.0)), num_robots, seed)
     policy = checkpoint_policy(cfg, model_state)
-    names = contract(cfg)["inputs"]
+    names = input_names(cfg)                             # no contract: that compiles a scene for its numbers
     samples: dict[str, list[Tensor]] = {k: [] for k in [*names, keys.LOC]}
     td = env.reset()
     for t in range(round(seconds / quadruped(env).dt)):

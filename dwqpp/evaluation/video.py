@@ -60,13 +60,13 @@ class RobotCamera:
     def __init__(self, env, cfg: CameraCfg | None = None) -> None:
         import mujoco
 
-        from dwqpp.evaluation.scene_view import render_model
+        from dwqpp.evaluation.scene_view import BodyPoses, render_model
 
         self.env, self.cfg = env, cfg if cfg is not None else CameraCfg()
         self.model = render_model(env)
         self.model.vis.global_.offwidth = max(self.model.vis.global_.offwidth, self.cfg.width)
         self.model.vis.global_.offheight = max(self.model.vis.global_.offheight, self.cfg.height)
-        self.data = mujoco.MjData(self.model)
+        self.poses = BodyPoses(self.model)
         try:
             self.renderer = mujoco.Renderer(self.model, self.cfg.height, self.cfg.width)
         except Exception as e:       # no display and no headless backend: GLFW, EGL or OSMesa errors
@@ -76,15 +76,12 @@ class RobotCamera:
         self.camera.type = mujoco.mjtCamera.mjCAMERA_FREE
         self.camera.distance, self.camera.azimuth = self.cfg.distance, self.cfg.azimuth
         self.camera.elevation = self.cfg.elevation
-        self._mujoco = mujoco
 
     def render(self, i: int, lines: Sequence[str] = ()) -> np.ndarray:
         """Frame of robot ``i`` now, [H, W, 3] uint8, with ``lines`` of text in the top-left corner."""
-        mj = self._mujoco
-        self.data.qpos[:] = self.env.sim.qpos()[i].double().cpu().numpy()
-        mj.mj_kinematics(self.model, self.data)
-        self.camera.lookat[:] = self.data.qpos[:3]
-        self.renderer.update_scene(self.data, self.camera)
+        self.poses(self.env.sim.qpos()[i].double().cpu().numpy())
+        self.camera.lookat[:] = self.poses.data.qpos[:3]
+        self.renderer.update_scene(self.poses.data, self.camera)
         return overlay(self.renderer.render(), lines)
 
     def close(self) -> None:

@@ -39,6 +39,11 @@ def example_inputs(cfg: TrainCfg, batch: int = 1, *, generator: torch.Generator 
     return proprio, hist, pts, mask
 
 
+def input_names(cfg: TrainCfg) -> list[str]:
+    """The exported graph's inputs, in order: proprio and its history, and (not blind) the memory's points and mask."""
+    return [keys.PROPRIO, keys.PROPRIO_HISTORY] + ([] if cfg.blind else [keys.MEMORY_POINTS, keys.MEMORY_MASK])
+
+
 SCHEMA_VERSION = 2      # contract.json; 2: v_hat output, sensor pose and ray pattern as numbers, the conventions
 
 
@@ -108,7 +113,7 @@ def contract(cfg: TrainCfg) -> dict:
                       "solver_iterations": ph.iterations, "ls_iterations": ph.ls_iterations,
                       "terrain_friction": ph.terrain_friction, "mjcf": r.mjcf_path},
         "exteroception": extero,
-        "inputs": [keys.PROPRIO, keys.PROPRIO_HISTORY] + ([] if cfg.blind else [keys.MEMORY_POINTS, keys.MEMORY_MASK]),
+        "inputs": input_names(cfg),
         "outputs": {"action": "[N, 12] action mean (deterministic policy)",
                     "v_hat": "[N, 3] estimated body-frame linear velocity [m/s], integrated by the memory"},
     }
@@ -124,7 +129,7 @@ def export(cfg: TrainCfg, model_state: dict, out_dir: Path, sensor_pose: list[fl
     out_dir.mkdir(parents=True, exist_ok=True)
     net = ActionAndVelocity(deployed_policy(cfg, model_state)).eval()
     inputs = example_inputs(cfg)
-    names = [keys.PROPRIO, keys.PROPRIO_HISTORY] + ([] if cfg.blind else [keys.MEMORY_POINTS, keys.MEMORY_MASK])
+    names = input_names(cfg)
     with torch.no_grad():
         scripted = torch.jit.trace(net, inputs, check_trace=False)
     paths = {"torchscript": out_dir / "policy.pt", "onnx": out_dir / "policy.onnx",
@@ -152,6 +157,6 @@ def check_onnx(cfg: TrainCfg, model_state: dict, onnx_path: Path, batch: int = 8
     with torch.no_grad():
         ref = [t.numpy() for t in net(*inputs)]
     sess = ort.InferenceSession(str(onnx_path), providers=["CPUExecutionProvider"])
-    names = [keys.PROPRIO, keys.PROPRIO_HISTORY] + ([] if cfg.blind else [keys.MEMORY_POINTS, keys.MEMORY_MASK])
+    names = input_names(cfg)
     out = sess.run(list(OUTPUTS), {n: x.numpy() for n, x in zip(names, inputs, strict=True)})
     return float(max(abs(o - r).max() for o, r in zip(out, ref, strict=True)))
