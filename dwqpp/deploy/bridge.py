@@ -137,16 +137,18 @@ class Bridge:
         pts = (R.T @ (o + np.clip(dist, 0, None)[:, None] * dirs - x).T).T
         return np.where(hit[:, None], pts, 0.0).astype(np.float32), hit
 
-    def run(self, c: Course, *, vx: float | None = None, y0: float = 0.0, yaw0: float = 0.0, seed: int = 0) -> dict:
-        """Walk course ``c`` from (0, y0) heading yaw0 with forward command ``vx`` (default: the course's); success,
-        fall, tracking error."""
+    def run(self, c: Course, *, vx: float | None = None, y0: float = 0.0, yaw0: float = 0.0,
+            joint_noise: float = 0.0, seed: int = 0) -> dict:
+        """Walk course ``c`` from (0, y0) heading yaw0 [rad], joints at the default pose + N(0, joint_noise^2)
+        [rad] (drawn from ``seed``), with forward command ``vx`` (default: the course's); success, fall, tracking
+        error."""
         mj, m, d, rt = self.mj, self.model, self.data, self.rt
         vx = c.vx if vx is None else vx
         rng = np.random.default_rng(seed)
         mj.mj_resetData(m, d)
         d.qpos[:3] = [0.0, y0, 0.35]
         d.qpos[3:7] = [np.cos(yaw0 / 2), 0, 0, np.sin(yaw0 / 2)]
-        d.qpos[self.qadr] = rt.q0 + 0.02 * rng.standard_normal(12)
+        d.qpos[self.qadr] = rt.q0 + joint_noise * rng.standard_normal(12)
         mj.mj_forward(m, d)
         rt.reset()
         dt = rt.dt

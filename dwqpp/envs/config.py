@@ -45,6 +45,7 @@ class QuadrupedCfg:
     spawn_xy: float = 0.5                 # spawn offset ~ U(-s, s) around the tile centre, per axis [m]
     spawn_yaw: float = float(np.pi)       # spawn heading ~ U(-s, s) [rad] (evaluation: 0, facing +x)
     spawn_line: float = 0.0               # evaluation: robot i spawns at y offset linspace(-l, l, N)[i] [m]
+    spawn_joint_noise: float = 0.0        # joints start at the default pose + N(0, s^2) [rad] (0: exactly there)
     nthread: int = 0                      # native physics threads (0 = all cores)
     box_slots: BoxSlotCfg | None = BoxSlotCfg()   # per-robot terrain boxes (None: every box in every simulation)
     backend: str = "mujoco"               # simulator, one of BACKENDS ("warp" needs pip install -e ".[gpu]")
@@ -66,6 +67,8 @@ class QuadrupedCfg:
         if not (0.0 <= self.spawn_xy <= 10.0) or not (0.0 <= self.spawn_yaw <= np.pi):
             raise ValueError(f"spawn_xy must be in [0, 10] m and spawn_yaw in [0, pi] rad, got {self.spawn_xy}, "
                              f"{self.spawn_yaw}")
+        if not (0.0 <= self.spawn_joint_noise <= 0.5):
+            raise ValueError(f"spawn_joint_noise must be in [0, 0.5] rad, got {self.spawn_joint_noise}")
         if self.nthread < 0:
             raise ValueError(f"nthread must be >= 0, got {self.nthread}")
         if self.backend not in BACKENDS:

@@ -92,6 +92,8 @@ class LocomotionTask:
         zero = torch.zeros(n, device=dev)
         new_qpos[:, 3:7] = quat_from_euler(zero, zero, yaw)
         new_qpos[:, ph.jq] = ph.q0
+        if cfg.spawn_joint_noise > 0:                                  # drawn only when asked: seeds keep their streams
+            new_qpos[:, ph.jq] += cfg.spawn_joint_noise * torch.randn(n, ph.q0.shape[-1], generator=g).to(dev)
         self.physics_params[ids] = sample_physics(n, cfg.randomization, generator=g).to(dev)
         ph.sim.set_physics(ids, self.physics_params[ids])
         ph.sim.reset(ids, new_qpos, torch.zeros(n, ph.model.nv, device=dev))

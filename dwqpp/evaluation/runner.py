@@ -51,17 +51,22 @@ def checkpoint_policy(cfg: TrainCfg, model_state: dict) -> Policy:
 
 
 def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int,
-                 physics: str = "randomized") -> TransformedEnv:
+                 physics: str = "randomized", *, start_yaw: float = 0.0,
+                 start_joint_noise: float = 0.0) -> TransformedEnv:
     """The training env rebuilt on the scenario's tile, in evaluation mode, commands fixed to (vx, 0, 0), under
-    ``physics`` (:data:`PHYSICS`)."""
+    ``physics`` (:data:`PHYSICS`).
+
+    The protocol's robots start on a line across the tile, facing +x, joints at the default pose; ``start_yaw``
+    [rad] (heading ~ U(-s, s)) and ``start_joint_noise`` [rad] (joints + N(0, s^2)) spread the starts, as the
+    sim-to-sim bridge's runs are spread (``recipes/deploy_sim.py``)."""
     if physics not in PHYSICS:
         raise ValueError(f"physics must be one of {PHYSICS}, got {physics!r}")
     cmd = CommandCfg(lin_vel_x=(sc.vx, sc.vx), lin_vel_y=(0.0, 0.0), yaw_rate=(0.0, 0.0), min_norm=0.0,
                      resample_s=1e6)
     sensor = cfg.env.sensor if sc.sensor == cfg.env.sensor.kind else _swap_sensor(cfg.env.sensor, sc.sensor)
     env_cfg = dataclasses.replace(cfg.env, num_envs=num_robots, commands=cmd, curriculum=False, max_init_level=0,
-                                  episode_length_s=sc.seconds + 5.0, spawn_xy=0.0, spawn_yaw=0.0, sensor=sensor,
-                                  spawn_line=0.4 * sc.tile_size / 2,
+                                  episode_length_s=sc.seconds + 5.0, spawn_xy=0.0, spawn_yaw=start_yaw, sensor=sensor,
+                                  spawn_line=0.4 * sc.tile_size / 2, spawn_joint_noise=start_joint_noise,
                                   randomization=dataclasses.replace(cfg.env.randomization, push_vel=0.0,
                                                                     enabled=physics == "randomized"))
     cfg = dataclasses.replace(cfg, env=env_cfg)

@@ -44,6 +44,14 @@ def test_released_exports_walk_the_bridge(exports, name: str) -> None:
         assert r["success"] and not r["fell"] and r["track_err_x"] < 0.2, (perturb, r)
 
 
+def test_runs_repeat_from_the_same_start_and_joint_noise_spreads_them(exports) -> None:
+    export_dir, _ = exports["dreamwaq_blind"]
+    c = course("flat", seconds=1.0)
+    b = Bridge(build_model(GO1, c), Runtime(export_dir))
+    final = [b.run(c, joint_noise=noise, seed=seed)["final_x"] for noise, seed in ((0.0, 0), (0.0, 1), (0.02, 1))]
+    assert final[0] == final[1] != final[2]         # no noise: the seed draws nothing; 0.02 rad: another trajectory
+
+
 def test_a_joint_map_that_does_not_fit_is_refused(exports) -> None:
     export_dir, _ = exports["dreamwaq_blind"]
     with pytest.raises(ValueError, match="no joint 'nope'"):
@@ -53,10 +61,13 @@ def test_a_joint_map_that_does_not_fit_is_refused(exports) -> None:
 def test_deploy_sim_recipe_writes_results_report_and_recording(tmp_path) -> None:
     env = dict(os.environ, RERUN_ANALYTICS="0")
     done = subprocess.run([sys.executable, "recipes/deploy_sim.py", "checkpoints/dreamwaq_blind", "--runs", "1",
-                           "--models", "nominal", "--courses", "slope", "--out-dir", str(tmp_path)], cwd=ROOT, env=env,
+                           "--models", "nominal", "--courses", "stairs", "--out-dir", str(tmp_path)], cwd=ROOT, env=env,
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
-    res = json.loads((tmp_path / "results.json").read_text())["results"]["dreamwaq_blind"]["nominal"]["slope"]
-    assert set(res) >= {"success_rate", "fall_rate", "track_err_x"} and len(res["per_run"]) == 1
-    assert "| dreamwaq_blind | nominal | slope |" in (tmp_path / "report.md").read_text()
+    res = json.loads((tmp_path / "results.json").read_text())["results"]["dreamwaq_blind"]["nominal"]["stairs"]
+    assert set(res) >= {"success_rate", "fall_rate", "track_err_x", "final_x_mean"} and len(res["per_run"]) == 1
+    assert set(res["env"]) == {"success_rate", "fall_rate", "distance_mean"}         # the env's run of the flight
+    row = next(line for line in (tmp_path / "report.md").read_text().splitlines() if "| stairs |" in line)
+    assert row.count("|") == 10 and f"| {100 * res['env']['success_rate']:.1f} |" in row
+    assert "| dreamwaq_blind | nominal | stairs |" in (tmp_path / "report.md").read_text()
     assert (tmp_path / "deploy_sim.rrd").stat().st_size > 1000

@@ -202,11 +202,24 @@ def test_runaway_actions_are_clamped_before_the_robot_and_the_costs_and_counted(
 
 @pytest.mark.parametrize(
     ("field", "value"),
-    [("num_envs", 0), ("episode_length_s", 0.0), ("max_tilt", 5.0), ("max_init_level", 99), ("action_clip", 0.5)],
+    [("num_envs", 0), ("episode_length_s", 0.0), ("max_tilt", 5.0), ("max_init_level", 99), ("action_clip", 0.5),
+     ("spawn_joint_noise", -0.1)],
 )
 def test_invalid_config_names_the_field(field: str, value: object) -> None:
     with pytest.raises(ValueError, match=field):
         dataclasses.replace(QuadrupedCfg(), **{field: value})
+
+
+def test_spawn_joint_noise_spreads_the_start_pose_and_zero_keeps_it_exact() -> None:
+    exact, noisy = small_env(64), small_env(64, spawn_joint_noise=0.05)
+    exact.reset()
+    noisy.reset()
+    q0 = exact.physics.q0
+    assert torch.equal(exact.sim.qpos()[:, exact.physics.jq], q0.expand(64, -1))
+    dq = noisy.sim.qpos()[:, noisy.physics.jq] - q0                              # [64, 12]
+    assert dq.std().item() == pytest.approx(0.05, rel=0.1) and dq.mean().abs().item() < 0.01
+    # the spawn points, drawn before, are those of the exact start
+    assert torch.equal(noisy.sim.qpos()[:, :2], exact.sim.qpos()[:, :2])
 
 
 def test_invalid_nested_config_names_the_field() -> None:
