@@ -2,6 +2,7 @@
 
     python benchmarks/train_iteration.py                        # the CPU preset's sizes (512 robots x 24 steps)
     python benchmarks/train_iteration.py --epochs 2             # another PPO schedule, same sizes
+    python benchmarks/train_iteration.py --epochs 1 --minibatches 8 --chunk 1536
     python benchmarks/train_iteration.py --blind                # add the blind DreamWaQ agent (fast path)
     python benchmarks/train_iteration.py --device cuda --num-envs 4096     # warp backend, everything on the GPU
 
@@ -75,6 +76,7 @@ def main() -> None:
     p.add_argument("--iterations", type=int, default=3)
     p.add_argument("--epochs", type=int, default=None, help="PPO epochs (default: the preset's)")
     p.add_argument("--minibatches", type=int, default=None, help="PPO minibatches per epoch (default: the preset's)")
+    p.add_argument("--chunk", type=int, default=None, help="samples per forward/backward (default: the preset's)")
     p.add_argument("--torch-threads", type=int, default=0, help="0: torch's default (one per core)")
     p.add_argument("--blind", action="store_true", help="also time the blind DreamWaQ agent (fast path)")
     p.add_argument("--device", default="cpu",
@@ -85,7 +87,8 @@ def main() -> None:
     if args.device != "cpu":
         env = dataclasses.replace(env, backend="warp", warp_device=args.device)
     ppo = dataclasses.replace(base.ppo, **{k: v for k, v in (("epochs", args.epochs),
-                                                              ("minibatches", args.minibatches)) if v is not None})
+                                                              ("minibatches", args.minibatches),
+                                                              ("chunk", args.chunk)) if v is not None})
     out = tempfile.mkdtemp(prefix="dwqpp_bench_iter_")
     fast = dataclasses.replace(base, env=env, ppo=ppo, iterations=args.iterations + 1, checkpoint_every=10_000,
                                torch_threads=args.torch_threads, out_dir=f"{out}/fast")
