@@ -6,8 +6,8 @@
 
 Sets: ``locomotion`` (flat, rough: falls and tracking), ``stair_sweep`` (success against rise, runs 0.3 / 0.6 m),
 ``ablation`` (stairs-easy, stairs-hard, discrete, 20 s), ``stairs_10_15`` (10 and 15 cm stairs; ``stairs_10``: the
-10 cm flight alone, for many checkpoints), ``estimation``
-(stairs with rises in [0.1, 0.3] m at 0.5 m/s for 5 s), ``failures`` (white noise, missing, frozen, calibration
+10 cm flight alone, for many checkpoints; ``stairs_10_20``: 10, 15 and 20 cm, 0.3 m runs), ``estimation`` (stairs
+with rises in [0.1, 0.3] m at 0.5 m/s for 5 s), ``failures`` (white noise, missing, frozen, calibration
 error on 10 cm stairs), ``sensor_swap`` (spinning and non-repetitive LiDAR patterns, zero-shot). Deterministic for a
 seed. The paper uses 1,000 robots; the default (64) finishes in minutes on 2 cores. ``--physics`` (default: both):
 ``randomized`` keeps the training's physics randomization (payload, gains, motor strength, CoM, friction 0.2-1.25;

@@ -22,6 +22,7 @@ SETS = {
     "stair_sweep": S.stair_sweep,
     "ablation": S.ablation_table,
     "stairs_10_15": lambda: [S.linear_stairs(0.10), S.linear_stairs(0.15)],
+    "stairs_10_20": lambda: [S.linear_stairs(r) for r in (0.10, 0.15, 0.20)],
     "stairs_10": lambda: [S.linear_stairs(0.10)],
     "estimation": lambda: [dataclasses.replace(S.linear_stairs(r, vx=0.5, seconds=5.0), name=f"est_rise{r:.2f}")
                            for r in (0.1, 0.2, 0.3)],

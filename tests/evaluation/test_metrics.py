@@ -125,3 +125,22 @@ def test_scenarios_run_under_nominal_or_randomized_physics_as_asked() -> None:
     assert ((lo <= randomized.task.physics_params[:, -1]) & (randomized.task.physics_params[:, -1] <= hi)).all()
     with pytest.raises(ValueError, match="physics must be one of"):
         scenario_env(CFG, sc, num_robots=4, seed=0, physics="ideal")
+
+
+def test_protocol_starts_face_x_at_the_default_pose_and_spread_only_when_asked() -> None:
+    from dwqpp.envs.rotations import yaw_of
+    from dwqpp.evaluation.protocol import SETS
+
+    sc = S.linear_stairs(0.10)
+    exact = scenario_env(CFG, sc, num_robots=16, seed=0, physics="nominal").base_env
+    spread = scenario_env(CFG, sc, num_robots=16, seed=0, physics="nominal", start_yaw=0.15,
+                          start_joint_noise=0.02).base_env
+    exact.reset()
+    spread.reset()
+    q0 = exact.physics.q0
+    assert yaw_of(exact.sim.qpos()[:, 3:7]).abs().max() < 1e-6
+    assert torch.equal(exact.sim.qpos()[:, exact.physics.jq], q0.expand(16, -1))
+    yaw = yaw_of(spread.sim.qpos()[:, 3:7])
+    assert yaw.abs().max() <= 0.15 + 1e-6 and yaw.std() > 0.03
+    assert 0.01 < (spread.sim.qpos()[:, spread.physics.jq] - q0).std() < 0.03
+    assert [s.name for s in SETS["stairs_10_20"]()] == [f"stairs_rise{r:.2f}_run0.3" for r in (0.10, 0.15, 0.20)]
