@@ -58,7 +58,7 @@ class Runtime:
         opts = ort.SessionOptions()
         opts.intra_op_num_threads, opts.inter_op_num_threads = threads, 1
         self.policy = ort.InferenceSession(str(export_dir / "policy.onnx"), opts, providers=["CPUExecutionProvider"])
-        self.inputs, self.dt = c["inputs"], 1.0 / c["control_rate_hz"]
+        self.inputs, self.outputs, self.dt = c["inputs"], list(c["outputs"]), 1.0 / c["control_rate_hz"]
         self.q0 = np.asarray(c["default_pose_rad"], np.float32)
         self.range = np.asarray(c["joint_range_rad"], np.float32)                     # [12, 2]
         self.scale, self.clip = float(c["action_scale"]), float(c["action_clip"])
@@ -121,9 +121,10 @@ class Runtime:
         qd = self._clean("joint_vel", joint_vel, (n, 12), f, np.zeros((n, 12), np.float32))
         identity = np.array([1.0, 0.0, 0.0, 0.0], np.float32)
         quat = self._clean("quat", quat, (n, 4), f, np.tile(identity, (n, 1)))
-        if (np.linalg.norm(quat, axis=-1) < 1e-6).any():
+        zero_norm = np.linalg.norm(quat, axis=-1, keepdims=True) < 1e-6                # [N, 1]
+        if zero_norm.any():
             f.nonfinite.append("quat (zero norm)")
-            quat = np.where(np.linalg.norm(quat, axis=-1, keepdims=True) < 1e-6, identity, quat)
+            quat = np.where(zero_norm, identity, quat)
         w = self._clean("ang_vel", ang_vel, (n, 3), f, np.zeros((n, 3), np.float32))
         cmd = self._clean("command", command, (n, 3), f, np.zeros((n, 3), np.float32))
         lo, hi = self.range[:, 0], self.range[:, 1]
@@ -146,7 +147,7 @@ class Runtime:
             feeds = {self.inputs[2]: mem_pts, self.inputs[3]: mem_mask}
         hist = self.history.push(o) if self.started else self.history.reset(o)
         self.started = True
-        out = self.policy.run(["action", "v_hat"], {self.inputs[0]: o, self.inputs[1]: hist, **feeds})
+        out = self.policy.run(self.outputs, {self.inputs[0]: o, self.inputs[1]: hist, **feeds})
         action, v_hat = np.asarray(out[0], np.float32), np.asarray(out[1], np.float32)   # [N, 12], [N, 3]
         if not (np.isfinite(action).all() and np.isfinite(v_hat).all()):
             f.policy_nonfinite = True

@@ -114,8 +114,9 @@ def contract(cfg: TrainCfg) -> dict:
                       "terrain_friction": ph.terrain_friction, "mjcf": r.mjcf_path},
         "exteroception": extero,
         "inputs": input_names(cfg),
-        "outputs": {"action": "[N, 12] action mean (deterministic policy)",
-                    "v_hat": "[N, 3] estimated body-frame linear velocity [m/s], integrated by the memory"},
+        "outputs": dict(zip(OUTPUTS, ("[N, 12] action mean (deterministic policy)",
+                                      "[N, 3] estimated body-frame linear velocity [m/s], integrated by the memory"),
+                            strict=True)),
     }
 
 
