@@ -20,6 +20,7 @@ import tyro
 from dwqpp.training.checkpoint import CheckpointError
 from dwqpp.training.config import PRESETS, TrainCfg
 from dwqpp.training.schedule import ScheduleError, train_command
+from dwqpp.training.trainer import SetupError
 from dwqpp.training.variants import ABLATIONS, apply_ablation
 
 
@@ -40,5 +41,5 @@ def parse(argv: list[str]) -> TrainCfg:
 if __name__ == "__main__":
     try:                                         # one run, or the phases of a preset's schedule (--preset lineage)
         print("\n".join(train_command(parse, sys.argv[1:])))
-    except (CheckpointError, ScheduleError) as e:
+    except (CheckpointError, ScheduleError, SetupError) as e:
         raise SystemExit(str(e)) from None

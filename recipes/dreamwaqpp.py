@@ -19,7 +19,7 @@ import tyro
 from dwqpp.training.checkpoint import CheckpointError
 from dwqpp.training.config import PRESETS, TrainCfg
 from dwqpp.training.schedule import ScheduleError, train_command
-from dwqpp.training.trainer import Trainer, summary
+from dwqpp.training.trainer import SetupError, Trainer, summary
 
 
 def parse(argv: list[str], default: TrainCfg | None = None) -> TrainCfg:
@@ -35,7 +35,7 @@ def parse(argv: list[str], default: TrainCfg | None = None) -> TrainCfg:
 def main(cfg: TrainCfg) -> None:
     try:
         trainer = Trainer(cfg)                   # a resume's checkpoint is read and checked here
-    except CheckpointError as e:
+    except (CheckpointError, SetupError) as e:
         raise SystemExit(str(e)) from None
     print(summary(trainer, trainer.run()))
 
@@ -43,5 +43,5 @@ def main(cfg: TrainCfg) -> None:
 if __name__ == "__main__":
     try:                                         # one run, or the phases of a preset's schedule (--preset lineage)
         print("\n".join(train_command(parse, sys.argv[1:])))
-    except (CheckpointError, ScheduleError) as e:
+    except (CheckpointError, ScheduleError, SetupError) as e:
         raise SystemExit(str(e)) from None

@@ -26,6 +26,7 @@ from dwqpp.evaluation.runner import PHYSICS
 from dwqpp.evaluation.seeds import plot_seeds, seed_table, seeds_markdown
 from dwqpp.training.checkpoint import CheckpointError, read_policy, read_state
 from dwqpp.training.schedule import ScheduleError, train_command
+from dwqpp.training.trainer import SetupError
 
 RECIPES = ("dreamwaqpp", "dreamwaq")
 
@@ -65,7 +66,7 @@ def main(argv: list[str] | None = None) -> None:
     for s, cfg in cfgs.items():
         try:                                   # one run, or the phases of the preset's schedule, resumed
             lines = train_command(parse, argvs[s] if cfg.schedule else [*argvs[s], "--resume", "--fresh-if-missing"])
-        except (CheckpointError, ScheduleError) as e:
+        except (CheckpointError, ScheduleError, SetupError) as e:
             raise SystemExit(str(e)) from None
         print("\n".join(f"seed {s}: {line}" for line in lines))
         run = Path(cfg.out_dir)

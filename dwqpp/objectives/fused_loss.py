@@ -13,10 +13,21 @@ auxiliary losses together. :class:`FusedDreamWaQppLoss` computes the same number
 It shares every parameter and buffer with the wrapped loss (β, p_boot, the contrastive loss's generator), so the two
 can be swapped at any iteration; ``tests/objectives/test_fused_loss.py`` asserts that both give the same losses and
 gradients on one batch. The stochastic latents are replayed from the stored noise as in :class:`DreamWaQppLoss`.
+
+``precision="bf16"`` runs the actor and the critic under ``torch.autocast(bfloat16)``: their matrix products take
+bf16 inputs (fp32 accumulation), their outputs are cast back to fp32 before any loss term, and the parameters, their
+gradients and the optimizer stay fp32 (mixed precision). bf16 keeps 8 bits of mantissa, so the networks' outputs move
+by about 1 % relative; on a trained policy (action std about 0.46) that moved the PPO ratio of the rollout's own
+actions by 6 % on average and put 4 % of them outside the clip range before any step, the train/rollout mismatch of
+low-precision policy gradients. :meth:`match_behaviour` removes it: it recomputes the rollout's action mean, scale and
+log-prob with the update's own networks (the same compiled kernels, exactly the same numbers as the first gradient
+pass: ratio 1, Gaussian KL 0), so PPO's ratio and the trust region measure the update's steps only. The actions were
+drawn by the fp32 rollout policy, within that 1 % of the behaviour the ratio now names.
 """
 
 from __future__ import annotations
 
+import contextlib
 import warnings
 from collections.abc import Callable, Mapping
 from typing import cast
@@ -33,6 +44,21 @@ from dwqpp.objectives.ppo import clipped_ppo_terms, diag_normal_entropy, diag_no
 
 LOC, SCALE = keys.LOC, keys.SCALE                      # the ProbabilisticActor's distribution parameters
 MASK_KEYS = (("collector", "mask"), "shifted_valid")   # validity masks ClipPPOLoss would reduce with
+PRECISIONS = ("fp32", "bf16")
+
+
+def native_bf16(device: torch.device) -> bool:
+    """Whether ``device`` multiplies bf16 natively (CPU: AVX512-BF16 or AMX; CUDA: ``is_bf16_supported``).
+
+    Elsewhere bf16 matrix products are emulated and slower than fp32, so ``precision="bf16"`` is refused there.
+    """
+    if device.type == "cuda":
+        return torch.cuda.is_bf16_supported()
+    if device.type != "cpu":
+        return False
+    cpu = torch.cpu
+    return any(bool(getattr(cpu, name, lambda: False)()) for name in ("_is_avx512_bf16_supported",
+                                                                       "_is_amx_tile_supported"))
 
 
 class FusedDreamWaQppLoss:
@@ -47,9 +73,15 @@ class FusedDreamWaQppLoss:
             share their parameters with the eager modules, which the rollout, the checkpoint and the TorchRL path
             keep using. The compiled kernels reassociate float sums, so losses and gradients differ from the eager
             ones by float rounding (``tests/objectives/test_fused_loss.py``).
+        precision: ``"fp32"`` or ``"bf16"`` (the actor and critic under ``torch.autocast``, module docstring; call
+            :meth:`match_behaviour` on each gathered batch). With ``compile`` and bf16 the no-grad calls run compiled
+            too, so :meth:`match_behaviour` and the trust-region check use the gradient pass's kernels.
     """
 
-    def __init__(self, loss: DreamWaQppLoss, *, compile: bool = False) -> None:
+    def __init__(self, loss: DreamWaQppLoss, *, compile: bool = False, precision: str = "fp32") -> None:
+        if precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {precision!r}")
+        self.precision = precision
         ppo = loss.ppo
         if ppo.delay_actor or getattr(ppo, "max_importance_ratio", None) is not None or ppo.advantage_norm is not None:
             raise ValueError("the fused loss implements ClipPPOLoss without delay_actor, max_importance_ratio and "
@@ -61,8 +93,8 @@ class FusedDreamWaQppLoss:
         self.actor_net: Callable[..., tuple[Tensor, ...]] = actor_module
         self.critic_net: Callable[..., Tensor] = critic_module
         if compile:
-            self.actor_net = CompiledOrEager(actor_module)
-            self.critic_net = CompiledOrEager(critic_module)
+            self.actor_net = CompiledOrEager(actor_module, no_grad_compiled=precision != "fp32")
+            self.critic_net = CompiledOrEager(critic_module, no_grad_compiled=precision != "fp32")
         if LOC not in self.actor.out_keys or SCALE not in self.actor.out_keys:
             raise ValueError(f"the actor's module must write {LOC!r} and {SCALE!r}, got {self.actor.out_keys}")
         k = ppo.tensor_keys
@@ -96,10 +128,12 @@ class FusedDreamWaQppLoss:
         loss, ppo = self.loss, self.loss.ppo
         v: dict[NestedKey, Tensor] = dict(data) if index is None else {k: t[index] for k, t in data.items()}
         rollout_loc, rollout_scale = v[LOC], v[SCALE]
-        outs = self.actor_net(*(v[k] for k in self.actor.in_keys))
-        v.update(zip(self.actor.out_keys, outs, strict=True))              # live latents replace the stored ones
+        with self._autocast(rollout_loc.device):
+            outs = self.actor_net(*(v[k] for k in self.actor.in_keys))
+        v.update(zip(self.actor.out_keys, map(_fp32, outs), strict=True))  # live latents replace the stored ones
         loc, scale = v[LOC], v[SCALE]
-        value = self.critic_net(*(v[k] for k in self.critic.in_keys))  # [N, 1]
+        with self._autocast(rollout_loc.device):
+            value = _fp32(self.critic_net(*(v[k] for k in self.critic.in_keys)))  # [N, 1]
         out = clipped_ppo_terms(
             diag_normal_log_prob(v[self.action], loc, scale), v[self.log_prob], v[self.advantage],
             diag_normal_entropy(scale), value, v[self.value], v[self.value_target],
@@ -116,18 +150,53 @@ class FusedDreamWaQppLoss:
         out["kl_gauss"] = gaussian_policy_kl(rollout_loc, rollout_scale, loc.detach(), scale.detach())
         return out
 
+    def match_behaviour(self, data: dict[NestedKey, Tensor], chunk: int) -> None:
+        """Recompute ``data``'s action mean, scale and log-prob with this loss's actor, in place (bf16 only).
+
+        Rows in chunks of ``chunk`` (the update's, so a compiled actor reuses its graph), no gradients, the stored
+        latent noise replayed. Afterwards the first gradient pass sees ratio 1 and Gaussian KL 0 on every row.
+        A no-op at fp32, where the rollout's own numbers are the update's to float rounding.
+        """
+        if self.precision == "fp32":
+            return
+        n = data[LOC].shape[0]
+        locs, scales = [], []
+        with torch.no_grad():
+            for c in range(0, n, chunk):
+                v = {k: data[k][c:c + chunk] for k in self.actor.in_keys}
+                with self._autocast(data[LOC].device):
+                    outs = dict(zip(self.actor.out_keys, self.actor_net(*v.values()), strict=True))
+                locs.append(_fp32(outs[LOC]))
+                scales.append(_fp32(outs[SCALE]))
+            loc, scale = torch.cat(locs), torch.cat(scales)                    # [N*T, 12]
+            log_prob = diag_normal_log_prob(data[self.action], loc, scale)     # [N*T]
+        data[LOC], data[SCALE] = loc.reshape(data[LOC].shape), scale.reshape(data[SCALE].shape)
+        data[self.log_prob] = log_prob.reshape(data[self.log_prob].shape)
+
+    def _autocast(self, device: torch.device) -> contextlib.AbstractContextManager:
+        if self.precision == "bf16":
+            return torch.autocast(device.type, dtype=torch.bfloat16)
+        return contextlib.nullcontext()
+
+
+def _fp32(t: Tensor) -> Tensor:
+    """bf16 outputs of an autocast region back to fp32 (other dtypes as they are)."""
+    return t.float() if t.dtype == torch.bfloat16 else t
+
 
 
 class CompiledOrEager:
-    """``torch.compile(module)`` while gradients are on, the eager ``module`` otherwise or once compiling failed."""
+    """``torch.compile(module)`` while gradients are on (and under ``no_grad`` with ``no_grad_compiled``, a second
+    graph), the eager ``module`` otherwise or once compiling failed."""
 
-    def __init__(self, module: nn.Module) -> None:
+    def __init__(self, module: nn.Module, *, no_grad_compiled: bool = False) -> None:
         self.eager = module
         self.compiled = torch.compile(module, dynamic=False)
+        self.no_grad_compiled = no_grad_compiled
         self.failed = False
 
     def __call__(self, *args: Tensor):
-        if self.failed or not torch.is_grad_enabled():
+        if self.failed or not (torch.is_grad_enabled() or self.no_grad_compiled):
             return self.eager(*args)
         try:
             return self.compiled(*args)

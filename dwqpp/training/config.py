@@ -26,6 +26,7 @@ from dwqpp.transforms.roll_drop import RollDropCfg
 from dwqpp.transforms.sensor_bias import SensorBiasCfg
 
 COLLECTORS = ("local", "ray")     # TrainCfg.collector
+PRECISIONS = ("fp32", "bf16")     # PPOCfg.precision
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -51,6 +52,10 @@ class PPOCfg:
     # over tensordicts), the same numbers, slower
     fused: bool = True
     compile: bool = False            # torch.compile the actor and critic networks of the fused update (inductor)
+    # bf16: the fused update's actor and critic under torch.autocast(bfloat16) (weights, optimizer and losses stay
+    # fp32; the rollout's log-probs are recomputed by the same networks first, objectives/fused_loss.py); pays only
+    # where the hardware multiplies bf16 natively (AVX512-BF16 / AMX CPUs, recent GPUs; benchmarks/RESULTS.md)
+    precision: str = "fp32"
     # weight average for evaluate/export/play: 0 off, 0.99 = mean age 99 iterations (training/averaging.py; PPO's own
     # iterates are left as they are)
     ema_decay: float = 0.0
@@ -73,6 +78,11 @@ class PPOCfg:
             raise ValueError(f"ema_decay must be in [0, 1) (0 = off), got {self.ema_decay}")
         if self.compile and not self.fused:
             raise ValueError("compile=True compiles the fused update: set fused=True too (or compile=False)")
+        if self.precision not in PRECISIONS:
+            raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
+        if self.precision != "fp32" and not self.fused:
+            raise ValueError(f"precision={self.precision} applies to the fused update: set fused=True too "
+                             "(or precision=fp32)")
 
 
 @dataclass(frozen=True, kw_only=True)

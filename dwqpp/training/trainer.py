@@ -29,7 +29,7 @@ from tqdm import tqdm
 from dwqpp import keys
 from dwqpp.envs import layout
 from dwqpp.objectives.dreamwaqpp_loss import sum_losses
-from dwqpp.objectives.fused_loss import FusedDreamWaQppLoss
+from dwqpp.objectives.fused_loss import FusedDreamWaQppLoss, native_bf16
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
 from dwqpp.training.averaging import WeightAverage
 from dwqpp.training.build import make_agent, make_env
@@ -50,6 +50,10 @@ METRICS = ("iteration", "frames", "wall_s", "fps", "reward_per_step", "episode_r
            "action_clipped", "action_std")
 
 
+class SetupError(ValueError):
+    """A run this machine cannot start as configured; the message names the field and what to change."""
+
+
 class Trainer(TrainerState):
     """Owns the env, the agent, the optimizer and the schedules of one run."""
 
@@ -59,11 +63,16 @@ class Trainer(TrainerState):
         self.cfg = cfg
         self.out = Path(cfg.out_dir)
         source = resume_source(cfg) if cfg.resume else None           # refused here, before any work starts
+        device = cfg.env.device
+        if cfg.ppo.precision == "bf16" and not native_bf16(device):
+            raise SetupError(f"ppo.precision bf16: {device} has no native bf16 arithmetic (CPU: AVX512-BF16 or AMX), "
+                             "where it runs slower than fp32; use --ppo.precision fp32")
         self.out.mkdir(parents=True, exist_ok=True)
         self.env = make_env(cfg, seed=cfg.seed)
         self.agent = make_agent(cfg, seed=cfg.seed)
         self.loss = self.agent.loss
-        self.fused = FusedDreamWaQppLoss(self.loss, compile=cfg.ppo.compile) if cfg.ppo.fused else None
+        self.fused = (FusedDreamWaQppLoss(self.loss, compile=cfg.ppo.compile, precision=cfg.ppo.precision)
+                      if cfg.ppo.fused else None)
         self.gae = GAE(gamma=cfg.ppo.gamma, lmbda=cfg.ppo.lmbda, value_network=self.agent.critic, average_gae=False)
         self.params = [p for p in self.loss.parameters() if p.requires_grad]
         self.optim = torch.optim.Adam(self.params, lr=cfg.ppo.lr)
@@ -143,6 +152,8 @@ class Trainer(TrainerState):
         flat = batch.reshape(-1)
         n = flat.numel()
         data = self.fused.gather(flat) if self.fused is not None else None  # plain tensors, gathered once
+        if self.fused is not None and data is not None:
+            self.fused.match_behaviour(data, ppo.chunk)                      # bf16: ratio 1 before any step
 
         def loss_on(rows: torch.Tensor) -> Mapping[str, torch.Tensor]:
             return self.fused(data, rows) if self.fused is not None and data is not None else self.loss(flat[rows])
