@@ -9,10 +9,11 @@
 Rows, all with the same robots, steps, terrain and PPO schedule, built from the same seed:
 - env alone: the training env with its observation transforms, random actions, no policy and no learning;
 - fast path: the trainer as configured by default (fused update on plain tensors, actor and critic compiled);
-- eager path: ``--ppo.fused False --ppo.compile False`` (TorchRL's ClipPPOLoss over tensordicts).
+- eager path: ``--ppo.fused False --ppo.compile False`` (TorchRL's ClipPPOLoss over tensordicts);
+- fast bf16 (where the hardware multiplies bf16 natively): the fast path with ``--ppo.precision bf16``.
 Each training row times ``--iterations`` iterations after one warm-up iteration (which compiles); the env row times
 the same number of frames after one warm-up rollout. The last line is ``learner ratio R`` = fast-path training
-steps/s / env-alone steps/s.
+steps/s / env-alone steps/s (the default precision, fp32); the line before it gives R with bf16.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ import time
 
 import torch
 
+from dwqpp.objectives.fused_loss import native_bf16
 from dwqpp.training.build import make_env
 from dwqpp.training.config import PRESETS, TrainCfg, blind
 from dwqpp.training.trainer import Trainer
@@ -79,6 +81,7 @@ def main() -> None:
     p.add_argument("--chunk", type=int, default=None, help="samples per forward/backward (default: the preset's)")
     p.add_argument("--torch-threads", type=int, default=0, help="0: torch's default (one per core)")
     p.add_argument("--blind", action="store_true", help="also time the blind DreamWaQ agent (fast path)")
+    p.add_argument("--no-bf16", action="store_true", help="skip the bf16 row (timed by default where native)")
     p.add_argument("--device", default="cpu",
                    help="cpu: mujoco.batch on CPU threads; cuda / cuda:K: the warp backend with the env on that GPU")
     args = p.parse_args()
@@ -101,6 +104,11 @@ def main() -> None:
     rows = [("env alone", env_s, float("nan"))]
     rows.append(("DreamWaQ++ fast", *time_training(fast, args.iterations)))
     rows.append(("DreamWaQ++ eager", *time_training(eager, args.iterations)))
+    bf16 = native_bf16(fast.env.device) and not args.no_bf16
+    if bf16:
+        rows.append(("DreamWaQ++ fast bf16", *time_training(
+            dataclasses.replace(fast, ppo=dataclasses.replace(ppo, precision="bf16"), out_dir=f"{out}/bf16"),
+            args.iterations)))
     if args.blind:
         rows.append(("blind fast", *time_training(dataclasses.replace(blind(fast), out_dir=f"{out}/blind"),
                                                   args.iterations)))
@@ -112,6 +120,9 @@ def main() -> None:
         coll = "" if share != share else f"{100 * share:.0f}%"
         print(f"{name:>18} {s:>12.2f} {coll:>11} {frames / s:>9.0f}")
     print(f"fast / eager path speed-up: {rows[2][1] / rows[1][1]:.2f}x")
+    if bf16:
+        print(f"bf16 / fp32 fast path speed-up: {rows[1][1] / rows[3][1]:.2f}x")
+        print(f"learner ratio with bf16 {env_s / rows[3][1]:.2f}")
     print(f"learner ratio {env_s / rows[1][1]:.2f}")
 
 

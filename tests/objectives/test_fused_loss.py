@@ -116,3 +116,50 @@ def test_compile_needs_the_fused_update() -> None:
     from dwqpp.training.config import PPOCfg
     with pytest.raises(ValueError, match="fused"):
         dataclasses.replace(PPOCfg(), fused=False, compile=True)
+
+
+def _cosine(a: list[torch.Tensor], b: list[torch.Tensor]) -> float:
+    x, y = torch.cat([t.flatten() for t in a]), torch.cat([t.flatten() for t in b])
+    return float(x @ y / (x.norm() * y.norm()))
+
+
+@pytest.mark.parametrize("compile", [False, True], ids=["eager", "compiled"])
+def test_bf16_update_matches_its_behaviour_and_stays_close_to_fp32(compile: bool) -> None:
+    """bf16: after match_behaviour the first pass has ratio 1 (no clipping, Gaussian KL 0) on the recomputed
+    log-probs; its losses and gradients stay within bf16 rounding of the fp32 update on the same data."""
+    agent = _agent(False)
+    td = _batch(agent, TrainCfg())
+    fp32 = FusedDreamWaQppLoss(agent.loss)
+    bf16 = FusedDreamWaQppLoss(agent.loss, compile=compile, precision="bf16")
+    data = bf16.gather(td)
+    stored = data["action_log_prob"].clone()
+    bf16.match_behaviour(data, chunk=N)
+    assert data["action_log_prob"].dtype == torch.float32 and data["loc"].dtype == torch.float32
+    assert not torch.equal(data["action_log_prob"], stored)                # the rollout's numbers were replaced
+    low = _losses_and_grads(agent, lambda: bf16(data))
+    assert low[0]["clip_fraction"] == 0.0 and low[0]["kl_gauss"] == pytest.approx(0.0, abs=1e-9)
+    if compile:
+        assert not bf16.actor_net.failed and not bf16.critic_net.failed
+    full = _losses_and_grads(agent, lambda: fp32(data))
+    for k in ("loss_objective", "loss_critic", "loss_estimation", "loss_vae_p", "loss_vae_e"):
+        assert low[0][k] == pytest.approx(full[0][k], rel=0.05, abs=1e-3), k
+    assert _cosine(low[1], full[1]) > 0.99
+
+
+def test_fp32_match_behaviour_is_a_no_op() -> None:
+    agent = _agent(False)
+    fused = FusedDreamWaQppLoss(agent.loss)
+    data = fused.gather(_batch(agent, TrainCfg()))
+    before = {k: v.clone() for k, v in data.items()}
+    fused.match_behaviour(data, chunk=64)
+    assert all(torch.equal(before[k], data[k]) for k in data)
+
+
+def test_precision_is_validated() -> None:
+    from dwqpp.training.config import PPOCfg
+    with pytest.raises(ValueError, match="precision"):
+        PPOCfg(precision="fp16")
+    with pytest.raises(ValueError, match="fused"):
+        PPOCfg(precision="bf16", fused=False)
+    with pytest.raises(ValueError, match="precision"):
+        FusedDreamWaQppLoss(_agent(False).loss, precision="fp16")

@@ -50,3 +50,18 @@ def test_compare_runs_reads_each_group_at_its_own_iteration(tmp_path: Path) -> N
     bad = subprocess.run([sys.executable, str(ROOT / "recipes" / "compare_runs.py"), "--group", "a", str(tmp_path),
                           "--s-per-iteration", "6"], capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode != 0 and "no metrics.csv" in bad.stderr
+
+
+def test_compare_runs_at_equal_iterations_and_chosen_keys(tmp_path: Path) -> None:
+    a0, b0 = _run(tmp_path / "a0", 100, 1.0), _run(tmp_path / "b0", 100, 2.0)
+    script = str(ROOT / "recipes" / "compare_runs.py")
+    res = subprocess.run([sys.executable, script, "--group", "a", str(a0), "--group", "b", str(b0), "--iterations",
+                          "40", "--keys", "falls", "--window", "2"], capture_output=True, text=True, cwd=ROOT,
+                         check=True)
+    rows = {line.split()[1]: line.split() for line in res.stdout.splitlines()[1:]}
+    assert rows["a"][2] == rows["b"][2] == "40"
+    assert rows["a"][3] == "39.5000" and rows["b"][3] == "79.0000"       # mean of iterations 39 and 40
+    assert "falls" in res.stdout.splitlines()[0] and "terrain_level" not in res.stdout.splitlines()[0]
+    bad = subprocess.run([sys.executable, script, "--group", "a", str(a0), "--iterations", "40",
+                          "--s-per-iteration", "6"], capture_output=True, text=True, cwd=ROOT)
+    assert bad.returncode != 0 and "leave out --s-per-iteration" in bad.stderr

@@ -7,6 +7,7 @@ import csv
 import dataclasses
 from pathlib import Path
 
+import pytest
 import torch
 
 from dwqpp.training.config import TrainCfg, smoke_preset
@@ -36,3 +37,17 @@ def test_fused_and_torchrl_paths_train_the_same_weights(tmp_path: Path) -> None:
     skip = {"wall_s", "fps"}
     for ra, rb in zip(rows[True], rows[False], strict=True):
         assert {k: v for k, v in ra.items() if k not in skip} == {k: v for k, v in rb.items() if k not in skip}
+
+
+def test_bf16_is_refused_where_the_hardware_has_no_native_bf16(monkeypatch, tmp_path) -> None:
+    """A one-line error naming the field, before any env is built."""
+    import dwqpp.training.trainer as trainer_mod
+    from dwqpp.objectives.fused_loss import native_bf16
+    from dwqpp.training.config import PRESETS
+    assert isinstance(native_bf16(torch.device("cpu")), bool) and not native_bf16(torch.device("meta"))
+    monkeypatch.setattr(trainer_mod, "native_bf16", lambda device: False)
+    monkeypatch.setattr(trainer_mod, "make_env", lambda *a, **k: pytest.fail("the env was built"))
+    cfg = dataclasses.replace(PRESETS["smoke"](), out_dir=str(tmp_path),
+                              ppo=dataclasses.replace(PRESETS["smoke"]().ppo, precision="bf16"))
+    with pytest.raises(trainer_mod.SetupError, match=r"ppo\.precision bf16"):
+        trainer_mod.Trainer(cfg)
