@@ -49,8 +49,9 @@ def main() -> None:
     if a.iterations is None:   # (label, iteration per group) at each budget
         points = [(f"{m:.0f}", [int(m * 60 / spi) for spi in a.s_per_iteration]) for m in a.minutes]
     else:
-        points = [("-", [it] * len(a.group)) for it in a.iterations]
-    print(f"{'minutes':>7} {'group':>8} {'iteration':>9} " + " ".join(f"{k + ' mean [min, max]':>34}" for k in keys))
+        points = [("equal", [it] * len(a.group)) for it in a.iterations]
+    budget = "minutes" if a.iterations is None else "budget"
+    print(f"{budget:>7} {'group':>8} {'iteration':>9} " + " ".join(f"{k + ' mean [min, max]':>34}" for k in keys))
     for label, its in points:
         for (name, *runs), it in zip(a.group, its, strict=True):
             try:

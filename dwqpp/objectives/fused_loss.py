@@ -16,13 +16,14 @@ gradients on one batch. The stochastic latents are replayed from the stored nois
 
 ``precision="bf16"`` runs the actor and the critic under ``torch.autocast(bfloat16)``: their matrix products take
 bf16 inputs (fp32 accumulation), their outputs are cast back to fp32 before any loss term, and the parameters, their
-gradients and the optimizer stay fp32 (mixed precision). bf16 keeps 8 bits of mantissa, so the networks' outputs move
-by about 1 % relative; on the released policy's rollout (action std 0.46) that moved the PPO ratio of the rollout's
-own actions by 5.5 % on average and put 2.4 % of them outside the clip range before any step
-(``benchmarks/bf16_ratio.py``), the train/rollout mismatch of low-precision policy gradients. :meth:`match_behaviour` removes it: it recomputes the rollout's action mean, scale and
-log-prob with the update's own networks (the same compiled kernels, exactly the same numbers as the first gradient
-pass: ratio 1, Gaussian KL 0), so PPO's ratio and the trust region measure the update's steps only. The actions were
-drawn by the fp32 rollout policy, within that 1 % of the behaviour the ratio now names.
+gradients and the optimizer stay fp32 (mixed precision). bf16 keeps 8 bits of mantissa, so the networks' outputs
+move by about 1 % relative; on the released policy's rollout (action std 0.46) that moved the PPO ratio of the
+rollout's own actions by 5.5 % on average and put 2.4 % of them outside the clip range before any step
+(``benchmarks/bf16_ratio.py``): the train/rollout mismatch of low-precision policy gradients. :meth:`match_behaviour`
+removes it: it recomputes the rollout's action mean, scale and log-prob with the update's own networks (with
+``compile``, a no-grad graph whose numbers equal the gradient pass's exactly: ratio 1, Gaussian KL 0), so PPO's ratio
+and the trust region measure the update's own steps. The actions were drawn by the fp32 rollout policy, which
+differs from the behaviour the ratio now names by that bf16 rounding.
 """
 
 from __future__ import annotations
@@ -182,7 +183,6 @@ class FusedDreamWaQppLoss:
 def _fp32(t: Tensor) -> Tensor:
     """bf16 outputs of an autocast region back to fp32 (other dtypes as they are)."""
     return t.float() if t.dtype == torch.bfloat16 else t
-
 
 
 class CompiledOrEager:

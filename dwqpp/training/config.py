@@ -16,6 +16,7 @@ from dwqpp.envs.terrain import TerrainCfg
 from dwqpp.modules.actor_critic import ActorCriticCfg
 from dwqpp.modules.context import ContextCfg, cpu_context_cfg, dreamwaq_cfg
 from dwqpp.objectives.dreamwaqpp_loss import DreamWaQppLossCfg, dreamwaq_loss_cfg
+from dwqpp.objectives.fused_loss import PRECISIONS
 from dwqpp.objectives.reward_curriculum import RewardCurriculumCfg
 from dwqpp.transforms.delay import DelayCfg
 from dwqpp.transforms.history import HistoryCfg
@@ -26,7 +27,6 @@ from dwqpp.transforms.roll_drop import RollDropCfg
 from dwqpp.transforms.sensor_bias import SensorBiasCfg
 
 COLLECTORS = ("local", "ray")     # TrainCfg.collector
-PRECISIONS = ("fp32", "bf16")     # PPOCfg.precision
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -52,9 +52,7 @@ class PPOCfg:
     # over tensordicts), the same numbers, slower
     fused: bool = True
     compile: bool = False            # torch.compile the actor and critic networks of the fused update (inductor)
-    # bf16: the fused update's actor and critic under torch.autocast(bfloat16) (weights, optimizer and losses stay
-    # fp32; the rollout's log-probs are recomputed by the same networks first, objectives/fused_loss.py); pays only
-    # where the hardware multiplies bf16 natively (AVX512-BF16 / AMX CPUs, recent GPUs; benchmarks/RESULTS.md)
+    # bf16: the fused update's networks in bf16 mixed precision (objectives/fused_loss.py), native-bf16 hardware only
     precision: str = "fp32"
     # weight average for evaluate/export/play: 0 off, 0.99 = mean age 99 iterations (training/averaging.py; PPO's own
     # iterates are left as they are)
@@ -78,11 +76,9 @@ class PPOCfg:
             raise ValueError(f"ema_decay must be in [0, 1) (0 = off), got {self.ema_decay}")
         if self.compile and not self.fused:
             raise ValueError("compile=True compiles the fused update: set fused=True too (or compile=False)")
-        if self.precision not in PRECISIONS:
-            raise ValueError(f"precision must be one of {PRECISIONS}, got {self.precision!r}")
-        if self.precision != "fp32" and not self.fused:
-            raise ValueError(f"precision={self.precision} applies to the fused update: set fused=True too "
-                             "(or precision=fp32)")
+        if self.precision not in PRECISIONS or (self.precision != "fp32" and not self.fused):
+            raise ValueError(f"precision must be one of {PRECISIONS}, bf16 with fused=True (the fused update's), got "
+                             f"{self.precision!r} with fused={self.fused}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -146,9 +142,7 @@ class TrainCfg:
     seed: int = 0
     out_dir: str = "runs/dreamwaqpp"
     checkpoint_every: int = 25       # iterations between checkpoints (the last one is always written)
-    # keep checkpoint_it{iteration:05d}.pt every this many iterations; 0 = none (the checkpoints of one run, to measure
-    # their spread)
-    keep_every: int = 0
+    keep_every: int = 0              # keep checkpoint_itNNNNN.pt every this many iterations; 0 = none
     # also keep checkpoint_it{iteration:05d}.pt when this call ends (iterations or max_minutes reached): a phase's end,
     # to branch other runs from it later
     keep_at_end: bool = False
