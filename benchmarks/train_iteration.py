@@ -115,10 +115,10 @@ def main() -> None:
     print(f"{fast.env.num_envs} robots x {fast.ppo.steps_per_env} steps = {frames} frames/iteration, "
           f"{ppo.epochs} epochs x {ppo.minibatches} minibatches (chunks of {ppo.chunk}), "
           f"{torch.get_num_threads()} torch thread(s), device {fast.env.device}")
-    print(f"{'row':>18} {'s/iteration':>12} {'collection':>11} {'steps/s':>9}")
+    print(f"{'row':>20} {'s/iteration':>12} {'collection':>11} {'steps/s':>9}")
     for name, s, share in rows:
         coll = "" if share != share else f"{100 * share:.0f}%"
-        print(f"{name:>18} {s:>12.2f} {coll:>11} {frames / s:>9.0f}")
+        print(f"{name:>20} {s:>12.2f} {coll:>11} {frames / s:>9.0f}")
     print(f"fast / eager path speed-up: {rows[2][1] / rows[1][1]:.2f}x")
     if bf16:
         print(f"bf16 / fp32 fast path speed-up: {rows[1][1] / rows[3][1]:.2f}x")
