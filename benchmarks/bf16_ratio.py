@@ -23,7 +23,6 @@ from pathlib import Path
 import torch
 
 from dwqpp.objectives.fused_loss import LOC, SCALE, FusedDreamWaQppLoss
-from dwqpp.objectives.ppo import diag_normal_log_prob
 from dwqpp.training.checkpoint import read_policy
 from dwqpp.training.trainer import Trainer
 
@@ -71,14 +70,9 @@ def main() -> None:
         if match:
             fused.match_behaviour(v, a.chunk)
         old = v[fused.log_prob]
-        new = []
-        with torch.enable_grad(), torch.autocast("cpu", dtype=torch.bfloat16):   # as the update's gradient pass
-            for c in range(0, n, a.chunk):
-                out = dict(zip(fused.actor.out_keys, fused.actor_net(*(v[k][c:c + a.chunk]
-                                                                       for k in fused.actor.in_keys)), strict=True))
-                new.append(diag_normal_log_prob(v[fused.action][c:c + a.chunk], out[LOC].float(),
-                                                out[SCALE].float()).detach())
-        dev = (torch.cat(new) - old.reshape(-1)).exp().sub(1.0).abs()      # [N*T]
+        with torch.enable_grad():                                          # as the update's gradient pass
+            new = fused.policy_on(v, a.chunk)[2].detach()                  # [N*T]
+        dev = (new - old.reshape(-1)).exp().sub(1.0).abs()                 # [N*T]
         print(f"{name:>32} {float(dev.mean()):>11.4f} {float(dev.max()):>10.4f} "
               f"{100 * float((dev > 0.2).float().mean()):>11.1f}%")
     assert torch.equal(data[eager.log_prob], rollout_log_prob)             # the batch itself was left as collected

@@ -160,19 +160,24 @@ class FusedDreamWaQppLoss:
         """
         if self.precision == "fp32":
             return
-        n = data[LOC].shape[0]
-        locs, scales = [], []
         with torch.no_grad():
-            for c in range(0, n, chunk):
-                v = {k: data[k][c:c + chunk] for k in self.actor.in_keys}
-                with self._autocast(data[LOC].device):
-                    outs = dict(zip(self.actor.out_keys, self.actor_net(*v.values()), strict=True))
-                locs.append(_fp32(outs[LOC]))
-                scales.append(_fp32(outs[SCALE]))
-            loc, scale = torch.cat(locs), torch.cat(scales)                    # [N*T, 12]
-            log_prob = diag_normal_log_prob(data[self.action], loc, scale)     # [N*T]
+            loc, scale, log_prob = self.policy_on(data, chunk)
         data[LOC], data[SCALE] = loc.reshape(data[LOC].shape), scale.reshape(data[SCALE].shape)
         data[self.log_prob] = log_prob.reshape(data[self.log_prob].shape)
+
+    def policy_on(self, data: Mapping[NestedKey, Tensor], chunk: int) -> tuple[Tensor, Tensor, Tensor]:
+        """(loc, scale, log-prob of ``data``'s actions) of this loss's actor at this precision, in fp32, over all rows
+        in chunks of ``chunk``; in the caller's grad mode. [N*T, 12], [N*T, 12], [N*T]."""
+        n = data[LOC].shape[0]
+        locs, scales = [], []
+        for c in range(0, n, chunk):
+            with self._autocast(data[LOC].device):
+                outs = dict(zip(self.actor.out_keys,
+                                self.actor_net(*(data[k][c:c + chunk] for k in self.actor.in_keys)), strict=True))
+            locs.append(_fp32(outs[LOC]))
+            scales.append(_fp32(outs[SCALE]))
+        loc, scale = torch.cat(locs), torch.cat(scales)                        # [N*T, 12]
+        return loc, scale, diag_normal_log_prob(data[self.action], loc, scale)  # [N*T]
 
     def _autocast(self, device: torch.device) -> contextlib.AbstractContextManager:
         if self.precision == "bf16":
