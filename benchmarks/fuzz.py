@@ -24,7 +24,7 @@ import torch
 
 from dwqpp.envs.randomization import RandomizationCfg
 from dwqpp.training.build import make_env
-from dwqpp.training.config import PRESETS
+from dwqpp.training.presets import PRESETS
 
 RANGES = ("payload", "kp_factor", "kd_factor", "motor_strength", "com_shift", "friction")
 

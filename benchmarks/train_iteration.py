@@ -27,7 +27,8 @@ import torch
 
 from dwqpp.objectives.fused_loss import native_bf16
 from dwqpp.training.build import make_env
-from dwqpp.training.config import PRESETS, TrainCfg, blind
+from dwqpp.training.config import TrainCfg, blind
+from dwqpp.training.presets import PRESETS
 from dwqpp.training.trainer import Trainer
 
 

@@ -216,12 +216,13 @@ def test_stairs_preset_is_the_documented_command_line(monkeypatch: pytest.Monkey
     monkeypatch.syspath_prepend(str(ROOT / "recipes"))
     import dreamwaqpp as recipe
 
-    flags = ["--env.terrain.proportions", "0.0625", "0.125", "0.0625", "0.0625", "0.375", "0.1875", "0.0625", "0.0625",
+    flags = ["--preset", "cpu",
+             "--env.terrain.proportions", "0.0625", "0.125", "0.0625", "0.0625", "0.375", "0.1875", "0.0625", "0.0625",
              "--env.terrain.min-step-height", "0.02", "--env.commands.yaw-rate", "-0.25", "0.25",
              "--env.rewards.foot-clearance", "-10.0", "--env.rewards.foot-clearance-lookahead", "0.1",
              "--iterations", "3000"]
     assert recipe.parse(["--preset", "stairs"]) == recipe.parse(flags)
-    assert recipe.parse(["--preset", "stairs"]) != recipe.parse([])
+    assert recipe.parse(["--preset", "stairs"]) != recipe.parse(["--preset", "cpu"])
 
 
 def test_evaluate_videos_writes_a_clip_per_scenario_linked_from_the_report(tiny_checkpoint: Path,

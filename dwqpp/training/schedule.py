@@ -57,7 +57,8 @@ def run_schedule(parse: Callable[[list[str]], TrainCfg], argv: list[str]) -> tup
     if not schedule:
         raise ScheduleError("the config has no schedule (TrainCfg.schedule is empty)")
     if "--iterations" in argv or "--resume" in argv:
-        raise ScheduleError("with a schedule, --iterations and --resume are the schedule's: leave them out")
+        raise ScheduleError("with a schedule, --iterations and --resume are the schedule's: leave them out (or "
+                            "train one phase with --preset cpu)")
     check_schedule(schedule, cfg.iterations)
     ckpt = Path(cfg.out_dir) / "checkpoint.pt"
     iteration = int(read_state(ckpt)["iteration"]) if ckpt.exists() else 0

@@ -18,7 +18,7 @@ from dwqpp.deploy import ExteroceptiveMemoryNp, ProprioHistoryNp, proprio_observ
 from dwqpp.envs.quadruped import QuadrupedEnv
 from dwqpp.envs.rotations import quat_to_matrix as quat_to_matrix_torch
 from dwqpp.training.build import make_env
-from dwqpp.training.config import smoke_preset
+from dwqpp.training.presets import smoke_preset
 from dwqpp.transforms.base import set_evaluation
 
 ROOT = Path(__file__).resolve().parents[2]

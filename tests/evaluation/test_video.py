@@ -20,7 +20,7 @@ from dwqpp.envs.terrain_tiles import TileParams
 from dwqpp.evaluation.scene_view import render_model, robot_meshes
 from dwqpp.evaluation.video import CameraCfg, RobotCamera, overlay, tile, write_video
 from dwqpp.training.build import make_env, quadruped
-from dwqpp.training.config import smoke_preset
+from dwqpp.training.presets import smoke_preset
 
 ROOT = Path(__file__).resolve().parents[2]
 STAIRS = TileParams(kind="linear_stairs", step_rise=0.1, step_run=0.3, num_steps=8)

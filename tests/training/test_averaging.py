@@ -18,7 +18,8 @@ from torch import nn
 
 from dwqpp.training.averaging import WeightAverage, average_checkpoints, polyak_
 from dwqpp.training.checkpoint import load_policy_state, read_policy
-from dwqpp.training.config import PPOCfg, TrainCfg, smoke_preset
+from dwqpp.training.config import PPOCfg, TrainCfg
+from dwqpp.training.presets import smoke_preset
 from dwqpp.training.trainer import Trainer
 
 

@@ -9,7 +9,7 @@ import torch
 
 from dwqpp.training.branch import branch_checkpoint, main
 from dwqpp.training.checkpoint import read_state, save_checkpoint
-from dwqpp.training.config import smoke_preset
+from dwqpp.training.presets import smoke_preset
 from dwqpp.training.trainer import Trainer
 
 

@@ -69,7 +69,7 @@ def test_resume_starts_the_episode_statistics_afresh(tmp_path) -> None:
     import torch
 
     from dwqpp.training.checkpoint import read_state, save_checkpoint
-    from dwqpp.training.config import smoke_preset
+    from dwqpp.training.presets import smoke_preset
     from dwqpp.training.trainer import Trainer
 
     base = smoke_preset()
@@ -93,7 +93,7 @@ def test_resume_keeps_the_saved_step_size_unless_lr_was_changed(tmp_path) -> Non
     import pytest
 
     from dwqpp.training.checkpoint import read_state, save_checkpoint
-    from dwqpp.training.config import smoke_preset
+    from dwqpp.training.presets import smoke_preset
     from dwqpp.training.trainer import Trainer
 
     base = smoke_preset()
@@ -132,7 +132,7 @@ def test_resume_uses_the_configured_loss_coefficients(tmp_path) -> None:
     import pytest
 
     from dwqpp.training.checkpoint import read_state, save_checkpoint
-    from dwqpp.training.config import smoke_preset
+    from dwqpp.training.presets import smoke_preset
     from dwqpp.training.trainer import Trainer
 
     base = smoke_preset()

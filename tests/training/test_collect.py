@@ -9,7 +9,7 @@ import torch
 
 from dwqpp.training.build import make_agent, make_env
 from dwqpp.training.collect import make_collector
-from dwqpp.training.config import smoke_preset
+from dwqpp.training.presets import smoke_preset
 
 
 def test_local_collector_appends_no_policy_transforms_and_does_not_warn() -> None:

@@ -109,7 +109,7 @@ def test_recipe_help_lists_the_presets_and_whole_comments(recipe, capsys, monkey
     with pytest.raises(SystemExit):
         module.parse(["--help"])
     words = " ".join(capsys.readouterr().out.replace("│", " ").split())
-    from dwqpp.training.config import PRESETS
+    from dwqpp.training.presets import PRESETS
 
     assert f"--preset {{{','.join(sorted(PRESETS))}}}" in words
     assert "sampled latents collapsed to the prior" in words          # a comment's second line reaches --help

@@ -9,9 +9,10 @@ import pytest
 import torch
 
 from dwqpp.training.checkpoint import FORMAT_VERSION, CheckpointError, read_policy, read_state, save_checkpoint
-from dwqpp.training.config import PRESETS, TrainCfg, smoke_preset
+from dwqpp.training.config import TrainCfg
 from dwqpp.training.config_io import config_from_dict, config_to_dict, upgrade_config
 from dwqpp.training.convert import convert_checkpoint, main
+from dwqpp.training.presets import PRESETS, smoke_preset
 from dwqpp.training.trainer import Trainer
 
 

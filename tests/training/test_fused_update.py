@@ -10,7 +10,8 @@ from pathlib import Path
 import pytest
 import torch
 
-from dwqpp.training.config import TrainCfg, smoke_preset
+from dwqpp.training.config import TrainCfg
+from dwqpp.training.presets import smoke_preset
 from dwqpp.training.trainer import Trainer
 
 
@@ -43,7 +44,7 @@ def test_bf16_is_refused_where_the_hardware_has_no_native_bf16(monkeypatch, tmp_
     """A one-line error naming the field, before any env is built."""
     import dwqpp.training.trainer as trainer_mod
     from dwqpp.objectives.fused_loss import native_bf16
-    from dwqpp.training.config import PRESETS
+    from dwqpp.training.presets import PRESETS
     assert isinstance(native_bf16(torch.device("cpu")), bool) and not native_bf16(torch.device("meta"))
     monkeypatch.setattr(trainer_mod, "native_bf16", lambda device: False)
     monkeypatch.setattr(trainer_mod, "make_env", lambda *a, **k: pytest.fail("the env was built"))

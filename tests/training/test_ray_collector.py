@@ -23,7 +23,8 @@ from torchrl.collectors import Collector
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
 from dwqpp.training.build import make_agent, make_env
 from dwqpp.training.collect import NO_POLICY_TRANSFORMS, make_collector, sync_collector, worker_seed
-from dwqpp.training.config import TrainCfg, smoke_preset
+from dwqpp.training.config import TrainCfg
+from dwqpp.training.presets import smoke_preset
 
 ROOT = Path(__file__).resolve().parents[2]
 N, W, T = 16, 2, 8                                   # robots in all, Ray workers, steps per batch

@@ -11,8 +11,9 @@ import pytest
 import torch
 
 from dwqpp.training.checkpoint import CheckpointError, read_policy, resume_source
-from dwqpp.training.config import TrainCfg, smoke_preset
+from dwqpp.training.config import TrainCfg
 from dwqpp.training.logs import truncate_scalar_csv
+from dwqpp.training.presets import smoke_preset
 from dwqpp.training.trainer import Trainer, summary
 
 ROOT = Path(__file__).resolve().parents[2]

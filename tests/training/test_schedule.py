@@ -10,8 +10,9 @@ from pathlib import Path
 import pytest
 import torch
 
-from dwqpp.training import config as C
-from dwqpp.training.config import LINEAGE, Phase, smoke_preset, stairs_preset
+from dwqpp.training import presets as C
+from dwqpp.training.config import Phase
+from dwqpp.training.presets import LINEAGE, PAPER, smoke_preset, stairs_preset
 from dwqpp.training.schedule import ScheduleError, check_schedule, current_phase, phase_argv, run_schedule
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -52,6 +53,26 @@ def test_the_lineage_phases_are_the_model_cards_commands() -> None:
     assert (last.env.terrain.min_step_height, last.env.terrain.max_step_height) == (0.07, 0.16)
     card = (ROOT / "checkpoints" / "dreamwaqpp" / "README.md").read_text()
     assert "--preset lineage" in card
+
+
+def test_the_default_is_the_schedule_to_the_papers_stair_range() -> None:
+    parse = recipe_parse()
+    default = parse([])
+    assert default.schedule == PAPER and default.iterations == 3000 and default.out_dir == "runs/dreamwaqpp"
+    check_schedule(PAPER, default.iterations)
+    assert PAPER[:4] == LINEAGE[:4]                                          # the lineage's first four phases
+    for phase, lr, ema in ((PAPER[4], 1e-3, 0.0), (PAPER[5], 3e-4, 0.99)):
+        cfg = parse(list(phase.flags))
+        assert (cfg.env.terrain.min_step_height, cfg.env.terrain.max_step_height) == (0.07, 0.27)
+        assert (cfg.ppo.lr, cfg.ppo.ema_decay, cfg.env.rewards.foot_clearance) == (lr, ema, -5.0)
+        assert cfg.env.rewards.foot_clearance_lookahead == 0.1 and cfg.env.commands.yaw_rate == (-0.25, 0.25)
+    single = parse(["--preset", "cpu"])
+    assert single.schedule == () and single.env == default.env              # the schedule's first phase
+    spec = importlib.util.spec_from_file_location("dreamwaq_recipe", ROOT / "recipes" / "dreamwaq.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    blind = module.parse([])
+    assert blind.blind and blind.schedule == PAPER and blind.out_dir == "runs/dreamwaq_blind"
 
 
 def test_a_two_phase_run_applies_each_phase_and_resumes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

@@ -14,7 +14,8 @@ import pytest
 import torch
 from tensordict import TensorDict
 
-from dwqpp.training.config import PPOCfg, smoke_preset
+from dwqpp.training.config import PPOCfg
+from dwqpp.training.presets import smoke_preset
 from dwqpp.training.step_undo import StepUndo
 from dwqpp.training.trainer import Trainer
 
