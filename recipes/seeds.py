@@ -46,7 +46,9 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--seeds", type=int, nargs="+", required=True)
     p.add_argument("--out-dir", type=Path, required=True)
     p.add_argument("--recipe", choices=RECIPES, default="dreamwaqpp")
-    p.add_argument("--sets", nargs="+", choices=sorted(SETS), default=["locomotion", "stair_sweep"])
+    p.add_argument("--sets", nargs="+", choices=sorted(SETS), default=["locomotion", "stair_sweep", "ablation"],
+                   help="scenario sets (default: flat and rough, the stair sweep, and the paper's policy-performance "
+                        "table: stairs-easy, stairs-hard, discrete)")
     p.add_argument("--robots", type=int, default=256, help="robots per scenario (the paper: 1,000)")
     p.add_argument("--physics", choices=[*PHYSICS, "both"], default="both")
     p.add_argument("--eval-seed", type=int, default=0, help="the evaluation's seed (the same for every run)")
