@@ -3,13 +3,16 @@
     python recipes/seeds.py --seeds 0 1 2 --out-dir runs/seeds/dreamwaqpp
     python recipes/seeds.py --recipe dreamwaq --seeds 0 1 2 --out-dir runs/seeds/blind
     python recipes/seeds.py --seeds 0 1 2 --out-dir runs/seeds/lr3e-4 -- --ppo.lr 3e-4 --max-minutes 480
+    python recipes/seeds.py --seeds 0 1 --jobs 2 --out-dir runs/seeds/dreamwaqpp   # two seeds side by side
 
 Everything after ``--`` goes to the training recipe (``recipes/dreamwaqpp.py`` or ``recipes/dreamwaq.py``) for every
 seed; ``--seed`` and ``--out-dir`` are set per seed (``OUT_DIR/seedS``). The command is resumable: run it again and
 each seed continues where it stopped (a seed whose run reached its ``--iterations`` is not trained again; one that
 stopped at ``--max-minutes`` continues, and the later seeds wait for it), each finished seed is evaluated once
 (``seedS/eval/``, again when its checkpoint moved on), and ``OUT_DIR/seeds.md``, ``seeds.json`` and ``seeds.png``
-are rewritten from the seeds evaluated so far.
+are rewritten from the seeds evaluated so far. ``--jobs J`` trains and evaluates the seeds in J processes side by side
+(seed k in process k mod J, one after another within a process; each logs to ``OUT_DIR/jobJ.log``), each with
+``cpu_count / J`` torch and MuJoCo threads unless the training flags set them, and tabulates when all are done.
 """
 
 from __future__ import annotations
@@ -17,13 +20,15 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import os
+import subprocess
 import sys
 from pathlib import Path
 
 from dwqpp.evaluation.protocol import SETS, evaluate
 from dwqpp.evaluation.report import markdown, write_json
 from dwqpp.evaluation.runner import PHYSICS
-from dwqpp.evaluation.seeds import plot_seeds, seed_table, seeds_markdown
+from dwqpp.evaluation.seeds import health_markdown, plot_seeds, run_health, seed_table, seeds_markdown
 from dwqpp.training.checkpoint import CheckpointError, read_policy, read_state
 from dwqpp.training.schedule import ScheduleError, train_command
 from dwqpp.training.trainer import SetupError
@@ -52,11 +57,15 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--robots", type=int, default=256, help="robots per scenario (the paper: 1,000)")
     p.add_argument("--physics", choices=[*PHYSICS, "both"], default="both")
     p.add_argument("--eval-seed", type=int, default=0, help="the evaluation's seed (the same for every run)")
+    p.add_argument("--jobs", type=int, default=1, help="processes side by side, each training its share of the seeds")
+    p.add_argument("--no-summary", action="store_true", help=argparse.SUPPRESS)  # set for the jobs of --jobs
     a = p.parse_args(ours)
     if len(set(a.seeds)) != len(a.seeds):
         raise SystemExit(f"--seeds must be distinct, got {a.seeds}")
     if not 1 <= a.robots <= 4096:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
+    if not 1 <= a.jobs <= len(a.seeds):
+        raise SystemExit(f"--jobs must be in [1, {len(a.seeds)}] (at least one seed per job), got {a.jobs}")
     for flag in ("--seed", "--out-dir", "--resume"):
         if flag in train_args:
             raise SystemExit(f"{flag} is set per seed by this recipe; leave it out of the training flags")
@@ -65,6 +74,10 @@ def main(argv: list[str] | None = None) -> None:
     cfgs = {s: parse(v) for s, v in argvs.items()}                                # every flag checked up front
     physics = list(PHYSICS) if a.physics == "both" else [a.physics]
     command = "python recipes/seeds.py " + " ".join(argv)
+    if a.jobs > 1:
+        run_jobs(train_args, a)
+        write_summary(a.out_dir, a.seeds, physics, command)
+        return
     for s, cfg in cfgs.items():
         try:                                   # one run, or the phases of the preset's schedule, resumed
             lines = train_command(parse, argvs[s] if cfg.schedule else [*argvs[s], "--resume", "--fresh-if-missing"])
@@ -78,7 +91,28 @@ def main(argv: list[str] | None = None) -> None:
                   "(the later seeds wait)")
             break
         evaluate_seed(run, f"seed{s}", a, physics, command)
-    write_summary(a.out_dir, a.seeds, physics, command)
+    if not a.no_summary:
+        write_summary(a.out_dir, a.seeds, physics, command)
+
+
+def run_jobs(train_args: list[str], a: argparse.Namespace) -> None:
+    """This recipe once per job, side by side, on seeds ``a.seeds[j::jobs]``; raises SystemExit if one failed."""
+    threads = str(max(1, (os.cpu_count() or 1) // a.jobs))
+    extra = [f for flag in ("--torch-threads", "--env.nthread") if flag not in train_args for f in (flag, threads)]
+    ours = ["--out-dir", str(a.out_dir), "--recipe", a.recipe, "--sets", *a.sets, "--robots", str(a.robots),
+            "--physics", a.physics, "--eval-seed", str(a.eval_seed)]
+    a.out_dir.mkdir(parents=True, exist_ok=True)
+    procs = []
+    for job in range(a.jobs):
+        seeds = [str(s) for s in a.seeds[job::a.jobs]]
+        log = a.out_dir / f"job{job}.log"
+        print(f"job {job}: seeds {' '.join(seeds)}, log {log}", flush=True)
+        with log.open("a") as f:
+            cmd = [sys.executable, __file__, "--seeds", *seeds, *ours, "--no-summary", "--", *train_args, *extra]
+            procs.append((log, subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT)))
+    failed = [str(log) for log, proc in procs if proc.wait() != 0]
+    if failed:
+        raise SystemExit(f"{len(failed)} of {a.jobs} jobs failed; see {', '.join(failed)}")
 
 
 def evaluate_seed(run: Path, name: str, a: argparse.Namespace, physics: list[str], command: str) -> None:
@@ -111,8 +145,10 @@ def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: 
         print("no seed evaluated yet")
         return
     tables = {ph: seed_table({s: r[ph] for s, r in evaluated.items() if ph in r}) for ph in physics}
-    write_json({"seeds": sorted(evaluated), "tables": tables}, out_dir / "seeds.json")
-    (out_dir / "seeds.md").write_text(seeds_markdown(tables, f"{out_dir.name}: {len(evaluated)} seeds", command))
+    health = {s: run_health(out_dir / f"seed{s}" / "metrics.csv") for s in evaluated}
+    write_json({"seeds": sorted(evaluated), "tables": tables, "runs": health}, out_dir / "seeds.json")
+    (out_dir / "seeds.md").write_text(seeds_markdown(tables, f"{out_dir.name}: {len(evaluated)} seeds", command)
+                                      + "\n" + health_markdown(health))
     plot_seeds(tables, out_dir / "seeds.png")
     print(f"wrote {out_dir / 'seeds.md'}, seeds.json and seeds.png ({len(evaluated)} of {len(seeds)} seeds)")
 

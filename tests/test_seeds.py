@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from dwqpp.evaluation.seeds import seed_table, seeds_markdown
+from dwqpp.evaluation.seeds import health_markdown, run_health, seed_table, seeds_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -30,6 +30,19 @@ def test_seed_table_hand_case() -> None:
     assert "| stairs | 65.0 (50.0-80.0) | 5.0 (0.0-10.0) | 0.150 (0.100-0.200) |" in md
 
 
+def test_run_health_hand_case(tmp_path: Path) -> None:
+    f = tmp_path / "metrics.csv"
+    f.write_text("iteration,frames,wall_s,skipped_updates,kl_stop,nonfinite_resets\n"
+                 "1,100,36.0,0,0,0\n2,200,72.0,1,0,2\n3,300,7200.0,0,1,\n")
+    h = run_health(f)
+    assert h == {"iteration": 3, "frames": 300, "wall_h": 2.0, "skipped_updates": 1.0, "guard_stops": 1.0,
+                 "nonfinite_resets": 2.0}
+    assert "| 7 | 3 | 300 | 2.00 | 1 | 1 | 2 |" in health_markdown({7: h})
+    f.write_text("iteration,frames\n")
+    with pytest.raises(ValueError, match="has no rows"):
+        run_health(f)
+
+
 def test_seeds_recipe_trains_evaluates_and_resumes(tmp_path: Path) -> None:
     spec = importlib.util.spec_from_file_location("seeds_recipe", ROOT / "recipes" / "seeds.py")
     recipe = importlib.util.module_from_spec(spec)
@@ -39,7 +52,7 @@ def test_seeds_recipe_trains_evaluates_and_resumes(tmp_path: Path) -> None:
             "--torch-threads", "1"]
     recipe.main(argv)
     table = json.loads((tmp_path / "seeds.json").read_text())
-    assert table["seeds"] == [0, 1]
+    assert table["seeds"] == [0, 1] and table["runs"]["0"]["iteration"] == 1
     cell = table["tables"]["nominal"]["stairs_rise0.10_run0.3"]["success_rate"]
     assert cell["seeds"] == [0, 1] and cell["min"] <= cell["mean"] <= cell["max"]
     assert (tmp_path / "seeds.png").stat().st_size > 0 and "nominal physics (seeds 0, 1)" in (
@@ -49,3 +62,20 @@ def test_seeds_recipe_trains_evaluates_and_resumes(tmp_path: Path) -> None:
     assert (tmp_path / "seed1" / "eval" / "results.json").stat().st_mtime_ns == evaluated
     with pytest.raises(SystemExit, match="--seed is set per seed"):
         recipe.main([*argv, "--seed", "3"])
+
+
+def test_seeds_recipe_runs_jobs_side_by_side(tmp_path: Path) -> None:
+    spec = importlib.util.spec_from_file_location("seeds_recipe", ROOT / "recipes" / "seeds.py")
+    recipe = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(recipe)
+    argv = ["--seeds", "3", "4", "--jobs", "2", "--out-dir", str(tmp_path), "--sets", "stairs_10", "--robots", "2",
+            "--physics", "nominal", "--", "--preset", "smoke", "--iterations", "1", "--env.num-envs", "8"]
+    recipe.main(argv)
+    assert json.loads((tmp_path / "seeds.json").read_text())["seeds"] == [3, 4]
+    for job, seed in ((0, 3), (1, 4)):
+        log = (tmp_path / f"job{job}.log").read_text()
+        assert f"seed {seed}: " in log and (tmp_path / f"seed{seed}" / "eval" / "results.json").exists()
+        saved = json.loads((tmp_path / f"seed{seed}" / "eval" / "results.json").read_text())
+        assert saved["iteration"] == 1
+    with pytest.raises(SystemExit, match="--jobs must be in \\[1, 2\\]"):
+        recipe.main([*argv[:4], "3", *argv[5:]])

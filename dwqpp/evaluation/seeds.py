@@ -7,6 +7,7 @@ it as markdown and as a plot. ``recipes/seeds.py`` trains and evaluates the seed
 
 from __future__ import annotations
 
+import csv
 from pathlib import Path
 
 import matplotlib
@@ -58,6 +59,37 @@ def seeds_markdown(tables: dict[str, dict], title: str, command: str) -> str:
             lines.append(f"| {scenario} | " + " | ".join(cells) + " |")
         lines.append("")
     return "\n".join(lines)
+
+
+def run_health(metrics_csv: Path) -> dict[str, float]:
+    """What one seed's run spent and what went wrong in it, from its ``metrics.csv`` (one row per iteration).
+
+    Returns the last row's iteration, frames and wall time [h] (summed over resumes by the trainer), and the totals
+    of the iterations whose update was skipped, that the trust-region guard stopped, and of the robots reset for
+    non-finite physics.
+    """
+    with Path(metrics_csv).open() as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        raise ValueError(f"{metrics_csv} has no rows")
+    last = rows[-1]
+
+    def total(key: str) -> float:
+        return sum(float(r[key]) for r in rows if r.get(key) not in (None, ""))
+
+    return {"iteration": int(last["iteration"]), "frames": int(float(last["frames"])),
+            "wall_h": float(last["wall_s"]) / 3600.0, "skipped_updates": total("skipped_updates"),
+            "guard_stops": total("kl_stop"), "nonfinite_resets": total("nonfinite_resets")}
+
+
+def health_markdown(health: dict[int, dict[str, float]]) -> str:
+    """A row per seed: the run's budget and its totals of skipped updates, guard stops and non-finite resets."""
+    lines = ["## Runs", "", "| seed | iterations | frames | wall time [h] | skipped updates | trust-region stops | "
+             "non-finite resets |", "|---|---|---|---|---|---|---|"]
+    for seed, h in sorted(health.items()):
+        lines.append(f"| {seed} | {h['iteration']:,} | {h['frames']:,} | {h['wall_h']:.2f} "
+                     f"| {h['skipped_updates']:.0f} | {h['guard_stops']:.0f} | {h['nonfinite_resets']:.0f} |")
+    return "\n".join([*lines, ""])
 
 
 def plot_seeds(tables: dict[str, dict], path: Path) -> None:
