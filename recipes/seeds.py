@@ -7,12 +7,15 @@
 
 Everything after ``--`` goes to the training recipe (``recipes/dreamwaqpp.py`` or ``recipes/dreamwaq.py``) for every
 seed; ``--seed`` and ``--out-dir`` are set per seed (``OUT_DIR/seedS``). The command is resumable: run it again and
-each seed continues where it stopped (a seed whose run reached its ``--iterations`` is not trained again; one that
-stopped at ``--max-minutes`` continues, and the later seeds wait for it), each finished seed is evaluated once
-(``seedS/eval/``, again when its checkpoint moved on), and ``OUT_DIR/seeds.md``, ``seeds.json`` and ``seeds.png``
-are rewritten from the seeds evaluated so far. ``--jobs J`` trains and evaluates the seeds in J processes side by side
-(seed k in process k mod J, one after another within a process; each logs to ``OUT_DIR/jobJ.log``), each with
-``cpu_count / J`` torch and MuJoCo threads unless the training flags set them, and tabulates when all are done.
+each seed continues where it stopped (a seed whose run reached its ``--iterations`` is not trained again; one stopped
+by ``--max-minutes``, which counts the run's whole wall time, continues with a larger value or without it, and the
+later seeds wait for it), each finished seed is evaluated once (``seedS/eval/``, again when its checkpoint moved
+on), and ``OUT_DIR/seeds.md``, ``seeds.json`` and ``seeds.png`` are rewritten from the seeds evaluated so far, with a
+table of each run's budget and health (skipped steps, trust-region stops, non-finite resets).
+
+``--jobs J`` runs the seeds in J processes side by side: the k-th seed of ``--seeds`` goes to job k mod J (one after
+another within a job), job j logs to ``OUT_DIR/job{j}.log``, each job gets an equal share of the CPUs as torch and
+MuJoCo threads unless the training flags set them, and the table is written when all jobs are done.
 """
 
 from __future__ import annotations
@@ -30,7 +33,7 @@ from dwqpp.evaluation.report import markdown, write_json
 from dwqpp.evaluation.runner import PHYSICS
 from dwqpp.evaluation.seeds import health_markdown, plot_seeds, run_health, seed_table, seeds_markdown
 from dwqpp.training.checkpoint import CheckpointError, read_policy, read_state
-from dwqpp.training.schedule import ScheduleError, train_command
+from dwqpp.training.schedule import ScheduleError, preflight, train_command
 from dwqpp.training.trainer import SetupError
 
 RECIPES = ("dreamwaqpp", "dreamwaq")
@@ -59,6 +62,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--eval-seed", type=int, default=0, help="the evaluation's seed (the same for every run)")
     p.add_argument("--jobs", type=int, default=1, help="processes side by side, each training its share of the seeds")
     p.add_argument("--no-summary", action="store_true", help=argparse.SUPPRESS)  # set for the jobs of --jobs
+    p.add_argument("--command", default=None, help=argparse.SUPPRESS)  # the reports' command (jobs: the caller's)
     a = p.parse_args(ours)
     if len(set(a.seeds)) != len(a.seeds):
         raise SystemExit(f"--seeds must be distinct, got {a.seeds}")
@@ -72,47 +76,64 @@ def main(argv: list[str] | None = None) -> None:
     parse = training_parser(a.recipe)
     argvs = {s: [*train_args, "--seed", str(s), "--out-dir", str(a.out_dir / f"seed{s}")] for s in a.seeds}
     cfgs = {s: parse(v) for s, v in argvs.items()}                                # every flag checked up front
+    argvs = {s: v if cfgs[s].schedule else [*v, "--resume", "--fresh-if-missing"] for s, v in argvs.items()}
+    try:                                       # and what training would refuse, before any seed starts
+        for v in argvs.values():
+            preflight(parse, v)
+    except (CheckpointError, ScheduleError) as e:
+        raise SystemExit(str(e)) from None
     physics = list(PHYSICS) if a.physics == "both" else [a.physics]
-    command = "python recipes/seeds.py " + " ".join(argv)
+    command = a.command or "python recipes/seeds.py " + " ".join(argv)
     if a.jobs > 1:
-        run_jobs(train_args, a)
+        failed = run_jobs(train_args, a, command)
         write_summary(a.out_dir, a.seeds, physics, command)
+        if failed:
+            raise SystemExit(f"{len(failed)} of {a.jobs} jobs failed; see {', '.join(failed)}")
         return
     for s, cfg in cfgs.items():
         try:                                   # one run, or the phases of the preset's schedule, resumed
-            lines = train_command(parse, argvs[s] if cfg.schedule else [*argvs[s], "--resume", "--fresh-if-missing"])
+            lines = train_command(parse, argvs[s])
         except (CheckpointError, ScheduleError, SetupError) as e:
             raise SystemExit(str(e)) from None
-        print("\n".join(f"seed {s}: {line}" for line in lines))
+        print("\n".join(f"seed {s}: {line}" for line in lines), flush=True)
         run = Path(cfg.out_dir)
         iteration, final = int(read_state(run / "checkpoint.pt")["iteration"]), cfg.iterations
-        if iteration < final:                                         # stopped by --max-minutes: continue next call
-            print(f"seed {s} stopped at iteration {iteration} of {final}; run the same command again to continue it "
-                  "(the later seeds wait)")
+        if iteration < final:                                         # stopped by --max-minutes
+            print(f"seed {s} stopped at iteration {iteration} of {final}; run the command with a larger "
+                  "--max-minutes (it counts the run's whole wall time), or without, to continue it (the later seeds "
+                  "wait)", flush=True)
             break
         evaluate_seed(run, f"seed{s}", a, physics, command)
     if not a.no_summary:
         write_summary(a.out_dir, a.seeds, physics, command)
 
 
-def run_jobs(train_args: list[str], a: argparse.Namespace) -> None:
-    """This recipe once per job, side by side, on seeds ``a.seeds[j::jobs]``; raises SystemExit if one failed."""
-    threads = str(max(1, (os.cpu_count() or 1) // a.jobs))
-    extra = [f for flag in ("--torch-threads", "--env.nthread") if flag not in train_args for f in (flag, threads)]
+def run_jobs(train_args: list[str], a: argparse.Namespace, command: str) -> list[str]:
+    """This recipe once per job, side by side, on seeds ``a.seeds[j::jobs]``; returns the logs of the failed jobs.
+
+    The thread flags go before the training flags, so any the user gives win. Interrupting the caller stops the jobs.
+    """
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    threads = str(max(1, cpus // a.jobs))
     ours = ["--out-dir", str(a.out_dir), "--recipe", a.recipe, "--sets", *a.sets, "--robots", str(a.robots),
-            "--physics", a.physics, "--eval-seed", str(a.eval_seed)]
+            "--physics", a.physics, "--eval-seed", str(a.eval_seed), "--no-summary", "--command", command]
     a.out_dir.mkdir(parents=True, exist_ok=True)
     procs = []
-    for job in range(a.jobs):
-        seeds = [str(s) for s in a.seeds[job::a.jobs]]
-        log = a.out_dir / f"job{job}.log"
-        print(f"job {job}: seeds {' '.join(seeds)}, log {log}", flush=True)
-        with log.open("a") as f:
-            cmd = [sys.executable, __file__, "--seeds", *seeds, *ours, "--no-summary", "--", *train_args, *extra]
-            procs.append((log, subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT)))
-    failed = [str(log) for log, proc in procs if proc.wait() != 0]
-    if failed:
-        raise SystemExit(f"{len(failed)} of {a.jobs} jobs failed; see {', '.join(failed)}")
+    try:
+        for job in range(a.jobs):
+            seeds = [str(s) for s in a.seeds[job::a.jobs]]
+            log = a.out_dir / f"job{job}.log"
+            print(f"job {job}: seeds {' '.join(seeds)}, log {log}", flush=True)
+            cmd = [sys.executable, __file__, "--seeds", *seeds, *ours, "--",
+                   "--torch-threads", threads, "--env.nthread", threads, *train_args]
+            with log.open("a") as f:
+                procs.append((log, subprocess.Popen(cmd, stdout=f, stderr=subprocess.STDOUT,
+                                                    env={**os.environ, "PYTHONUNBUFFERED": "1"})))
+        return [str(log) for log, proc in procs if proc.wait() != 0]
+    finally:
+        for _, proc in procs:
+            if proc.poll() is None:
+                proc.terminate()
 
 
 def evaluate_seed(run: Path, name: str, a: argparse.Namespace, physics: list[str], command: str) -> None:

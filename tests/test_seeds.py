@@ -32,15 +32,17 @@ def test_seed_table_hand_case() -> None:
 
 def test_run_health_hand_case(tmp_path: Path) -> None:
     f = tmp_path / "metrics.csv"
+    # nonfinite_resets is the env's running total: +2 at iteration 2, a resume after 3 rebuilds the env (0), +1 at 5
     f.write_text("iteration,frames,wall_s,skipped_updates,kl_stop,nonfinite_resets\n"
-                 "1,100,36.0,0,0,0\n2,200,72.0,1,0,2\n3,300,7200.0,0,1,\n")
+                 "1,100,36.0,0,0,0\n2,200,72.0,3,0,2\n3,300,108.0,0,1,2\n4,400,144.0,nan,0,0\n"
+                 "5,500,7200.0,1,,1\n")
     h = run_health(f)
-    assert h == {"iteration": 3, "frames": 300, "wall_h": 2.0, "skipped_updates": 1.0, "guard_stops": 1.0,
-                 "nonfinite_resets": 2.0}
-    assert "| 7 | 3 | 300 | 2.00 | 1 | 1 | 2 |" in health_markdown({7: h})
+    assert h == {"iteration": 5, "frames": 500, "wall_h": 2.0, "skipped_steps": 4.0, "guard_stops": 1.0,
+                 "nonfinite_resets": 3.0}
+    assert "| 7 | 5 | 500 | 2.00 | 4 | 1 | 3 |" in health_markdown({7: h})
+    assert "| 8 | no metrics.csv |" in health_markdown({8: None})
     f.write_text("iteration,frames\n")
-    with pytest.raises(ValueError, match="has no rows"):
-        run_health(f)
+    assert run_health(f) is None and run_health(tmp_path / "missing.csv") is None
 
 
 def test_seeds_recipe_trains_evaluates_and_resumes(tmp_path: Path) -> None:

@@ -8,6 +8,7 @@ it as markdown and as a plot. ``recipes/seeds.py`` trains and evaluates the seed
 from __future__ import annotations
 
 import csv
+import math
 from pathlib import Path
 
 import matplotlib
@@ -61,34 +62,55 @@ def seeds_markdown(tables: dict[str, dict], title: str, command: str) -> str:
     return "\n".join(lines)
 
 
-def run_health(metrics_csv: Path) -> dict[str, float]:
+def run_health(metrics_csv: Path) -> dict[str, float] | None:
     """What one seed's run spent and what went wrong in it, from its ``metrics.csv`` (one row per iteration).
 
-    Returns the last row's iteration, frames and wall time [h] (summed over resumes by the trainer), and the totals
-    of the iterations whose update was skipped, that the trust-region guard stopped, and of the robots reset for
-    non-finite physics.
+    Returns the last row's iteration, frames and wall time [h] (summed over resumes by the trainer), the number of
+    minibatch steps skipped on a non-finite loss, the iterations the trust-region guard stopped, and the robots reset
+    for non-finite physics; None when the file is missing or has no rows. ``nonfinite_resets`` is logged as a
+    running total of the env since it was built, so it restarts at a resume: each drop starts a new segment, and
+    the total is the sum of each segment's growth. Cells that are empty or not finite (columns an older version did
+    not log) count as 0.
     """
-    with Path(metrics_csv).open() as f:
+    path = Path(metrics_csv)
+    if not path.exists():
+        return None
+    with path.open() as f:
         rows = list(csv.DictReader(f))
     if not rows:
-        raise ValueError(f"{metrics_csv} has no rows")
+        return None
+
+    def values(key: str) -> list[float]:
+        out = []
+        for r in rows:
+            try:
+                v = float(r.get(key) or "nan")
+            except ValueError:
+                v = float("nan")
+            out.append(v if math.isfinite(v) else 0.0)
+        return out
+
+    resets, prev = 0.0, 0.0
+    for v in values("nonfinite_resets"):
+        resets += v - prev if v >= prev else v          # a drop: the env was rebuilt by a resume
+        prev = v
     last = rows[-1]
-
-    def total(key: str) -> float:
-        return sum(float(r[key]) for r in rows if r.get(key) not in (None, ""))
-
     return {"iteration": int(last["iteration"]), "frames": int(float(last["frames"])),
-            "wall_h": float(last["wall_s"]) / 3600.0, "skipped_updates": total("skipped_updates"),
-            "guard_stops": total("kl_stop"), "nonfinite_resets": total("nonfinite_resets")}
+            "wall_h": float(last["wall_s"]) / 3600.0, "skipped_steps": sum(values("skipped_updates")),
+            "guard_stops": sum(values("kl_stop")), "nonfinite_resets": resets}
 
 
-def health_markdown(health: dict[int, dict[str, float]]) -> str:
-    """A row per seed: the run's budget and its totals of skipped updates, guard stops and non-finite resets."""
-    lines = ["## Runs", "", "| seed | iterations | frames | wall time [h] | skipped updates | trust-region stops | "
+def health_markdown(health: dict[int, dict[str, float] | None]) -> str:
+    """A row per seed: the run's budget and its totals of skipped steps, guard stops and non-finite resets."""
+    lines = ["## Runs", "", "Wall time is the run's own clock (slower per iteration when runs share the machine).", "",
+             "| seed | iterations | frames | wall time [h] | skipped minibatch steps | trust-region stops | "
              "non-finite resets |", "|---|---|---|---|---|---|---|"]
     for seed, h in sorted(health.items()):
+        if h is None:
+            lines.append(f"| {seed} | no metrics.csv | | | | | |")
+            continue
         lines.append(f"| {seed} | {h['iteration']:,} | {h['frames']:,} | {h['wall_h']:.2f} "
-                     f"| {h['skipped_updates']:.0f} | {h['guard_stops']:.0f} | {h['nonfinite_resets']:.0f} |")
+                     f"| {h['skipped_steps']:.0f} | {h['guard_stops']:.0f} | {h['nonfinite_resets']:.0f} |")
     return "\n".join([*lines, ""])
 
 

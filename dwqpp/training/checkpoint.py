@@ -122,7 +122,18 @@ def resume_source(cfg: TrainCfg) -> tuple[Path, dict] | None:
     if bad and not cfg.resume_override:
         raise CheckpointError(f"--resume: {path} was trained with other sizes ({'; '.join(bad)}); give the command "
                               "line it was trained with (its --preset and size flags), or add --resume-override")
+    theirs, ours = phase_names(state.get("config", {}).get("schedule")), phase_names(cfg.schedule)
+    if theirs != ours and not cfg.resume_override:
+        said: dict[tuple, str] = {(): "a single-phase run"}
+        raise CheckpointError(f"--resume: {path} was trained as {said.get(theirs, f'the schedule {list(theirs)}')}, "
+                              f"this command runs {said.get(ours, f'the schedule {list(ours)}')}; give its --preset "
+                              "(e.g. --preset cpu for a single-phase run), another --out-dir, or --resume-override")
     return path, state
+
+
+def phase_names(schedule) -> tuple[tuple[str, int], ...]:
+    """(name, until) per phase of a schedule given as Phases or as their saved dicts; () for none."""
+    return tuple((p["name"], int(p["until"])) if isinstance(p, dict) else (p.name, p.until) for p in schedule or ())
 
 
 def save_checkpoint(path: Path, state: dict) -> None:

@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from dwqpp.training.checkpoint import read_state
+from dwqpp.training.checkpoint import read_state, resume_source
 from dwqpp.training.config import Phase, TrainCfg
 from dwqpp.training.trainer import Trainer, summary
 
@@ -54,26 +54,51 @@ def run_schedule(parse: Callable[[list[str]], TrainCfg], argv: list[str]) -> tup
     """
     cfg = parse(argv)
     schedule = cfg.schedule
-    if not schedule:
-        raise ScheduleError("the config has no schedule (TrainCfg.schedule is empty)")
-    if "--iterations" in argv or "--resume" in argv:
-        raise ScheduleError("with a schedule, --iterations and --resume are the schedule's: leave them out (or "
-                            "train one phase with --preset cpu)")
-    check_schedule(schedule, cfg.iterations)
-    ckpt = Path(cfg.out_dir) / "checkpoint.pt"
-    iteration = int(read_state(ckpt)["iteration"]) if ckpt.exists() else 0
+    check_schedule_command(cfg, argv)
+    iteration = checkpoint_iteration(cfg)
     trainer, lines = None, []
     while (k := current_phase(schedule, iteration)) is not None:
         phase = schedule[k]
         trainer = Trainer(parse(phase_argv(phase, argv)))
         rows = trainer.run()
         lines.append(f"phase {k + 1}/{len(schedule)} ({phase.name}): " + summary(trainer, rows))
-        if trainer.iteration < phase.until:                  # --max-minutes: the next call continues this phase
-            lines.append(f"stopped in phase {phase.name!r} at iteration {trainer.iteration}; run the same command "
-                         "again to continue")
+        out_of_time = cfg.max_minutes > 0 and trainer.wall > 60 * cfg.max_minutes
+        if trainer.iteration < phase.until or (out_of_time and k + 1 < len(schedule)):
+            lines.append(f"stopped in phase {phase.name!r} at iteration {trainer.iteration} (--max-minutes counts "
+                         "the run's whole wall time): run the command with a larger one, or without, to continue")
             break
         iteration = trainer.iteration
     return trainer, lines
+
+
+def check_schedule_command(cfg: TrainCfg, argv: list[str]) -> None:
+    """What :func:`run_schedule` refuses in a command line before it builds anything."""
+    if not cfg.schedule:
+        raise ScheduleError("the config has no schedule (TrainCfg.schedule is empty)")
+    if "--iterations" in argv or "--resume" in argv:
+        raise ScheduleError("with a schedule, --iterations and --resume are the schedule's: leave them out (or "
+                            "train one phase with --preset cpu)")
+    check_schedule(cfg.schedule, cfg.iterations)
+
+
+def checkpoint_iteration(cfg: TrainCfg) -> int:
+    """The iteration of ``out_dir``'s checkpoint, 0 when there is none."""
+    ckpt = Path(cfg.out_dir) / "checkpoint.pt"
+    return int(read_state(ckpt)["iteration"]) if ckpt.exists() else 0
+
+
+def preflight(parse: Callable[[list[str]], TrainCfg], argv: list[str]) -> None:
+    """Raise what :func:`train_command` would refuse (a bad schedule command line, an unusable checkpoint to resume),
+    reading the checkpoint but building nothing."""
+    cfg = parse(argv)
+    if not cfg.schedule:
+        if cfg.resume:
+            resume_source(cfg)
+        return
+    check_schedule_command(cfg, argv)
+    k = current_phase(cfg.schedule, checkpoint_iteration(cfg))
+    if k is not None:
+        resume_source(parse(phase_argv(cfg.schedule[k], argv)))
 
 
 def train_command(parse: Callable[[list[str]], TrainCfg], argv: list[str]) -> list[str]:

@@ -11,9 +11,10 @@ import pytest
 import torch
 
 from dwqpp.training import presets as C
+from dwqpp.training.checkpoint import CheckpointError
 from dwqpp.training.config import Phase
 from dwqpp.training.presets import LINEAGE, PAPER, smoke_preset, stairs_preset
-from dwqpp.training.schedule import ScheduleError, check_schedule, current_phase, phase_argv, run_schedule
+from dwqpp.training.schedule import ScheduleError, check_schedule, current_phase, phase_argv, preflight, run_schedule
 
 ROOT = Path(__file__).resolve().parents[2]
 TWO = (Phase(name="a", until=1, flags=("--env.rewards.foot-clearance", "-1.0")),
@@ -93,3 +94,24 @@ def test_a_two_phase_run_applies_each_phase_and_resumes(tmp_path: Path, monkeypa
     assert run_schedule(parse, argv) == (None, [])                          # done: nothing runs again
     with pytest.raises(ScheduleError, match="--iterations and --resume are the schedule's"):
         run_schedule(parse, [*argv, "--iterations", "5"])
+    with pytest.raises(ScheduleError, match="--iterations and --resume are the schedule's"):
+        preflight(parse, [*argv, "--iterations", "5"])
+    # the schedule's checkpoint is not continued as a single-phase run, nor the reverse
+    single = ["--preset", "smoke", "--out-dir", str(tmp_path), "--resume", "--env.num-envs", "8",
+              "--ppo.steps-per-env", "8"]
+    with pytest.raises(CheckpointError, match="trained as the schedule \\[\\('a', 1\\), \\('b', 2\\)\\], this command "
+                                              "runs a single-phase run"):
+        preflight(parse, single)
+    assert preflight(parse, [*single, "--resume-override"]) is None
+
+
+def test_max_minutes_ends_the_schedule_between_phases(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    base = smoke_preset()
+    tiny = dataclasses.replace(base, env=dataclasses.replace(base.env, num_envs=8, nthread=1), torch_threads=1,
+                               ppo=dataclasses.replace(base.ppo, steps_per_env=8, minibatches=2, epochs=1),
+                               schedule=TWO, iterations=2, checkpoint_every=1)
+    monkeypatch.setitem(C.PRESETS, "two", lambda: tiny)
+    parse = recipe_parse()
+    trainer, lines = run_schedule(parse, ["--preset", "two", "--out-dir", str(tmp_path), "--max-minutes", "1e-6"])
+    assert trainer.iteration == 1 and len(lines) == 2                 # phase a done; phase b is not built
+    assert "stopped in phase 'a' at iteration 1" in lines[1] and "larger" in lines[1]
