@@ -43,7 +43,7 @@ def main(cfg: TrainCfg) -> None:
 
 
 if __name__ == "__main__":
-    try:                                         # one run, or the phases of a preset's schedule (--preset lineage)
+    try:                                         # the phases of a preset's schedule (the default), or one run
         print("\n".join(train_command(parse, sys.argv[1:])))
     except (CheckpointError, ScheduleError, SetupError) as e:
         raise SystemExit(str(e)) from None
