@@ -42,8 +42,9 @@ def current_phase(schedule: tuple[Phase, ...], iteration: int) -> int | None:
 
 
 def phase_argv(phase: Phase, argv: list[str]) -> list[str]:
-    """The command line of one phase: its flags, then the recipe's (which win), then the schedule's own."""
-    return [*phase.flags, *argv, "--iterations", str(phase.until), "--resume", "--fresh-if-missing"]
+    """The command line of one phase: its flags, then the recipe's (which win), then the schedule's own (each phase's
+    last checkpoint is kept as ``checkpoint_itNNNNN.pt``, to branch other runs from)."""
+    return [*phase.flags, *argv, "--iterations", str(phase.until), "--resume", "--fresh-if-missing", "--keep-at-end"]
 
 
 def run_schedule(parse: Callable[[list[str]], TrainCfg], argv: list[str]) -> tuple[Trainer | None, list[str]]:

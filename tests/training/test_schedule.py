@@ -32,7 +32,7 @@ def test_phase_arithmetic() -> None:
     assert [current_phase(TWO, i) for i in (0, 1, 2, 5)] == [0, 1, None, None]
     argv = phase_argv(TWO[1], ["--ppo.lr", "1e-4"])
     assert argv == ["--env.rewards.foot-clearance", "-2.0", "--ppo.lr", "5e-4", "--ppo.lr", "1e-4",
-                    "--iterations", "2", "--resume", "--fresh-if-missing"]       # the command line's flags win
+                    "--iterations", "2", "--resume", "--fresh-if-missing", "--keep-at-end"]   # the command line's win
     check_schedule(TWO, 2)
     with pytest.raises(ScheduleError, match="increasing iterations"):
         check_schedule((TWO[1], TWO[0]), 1)
@@ -88,6 +88,7 @@ def test_a_two_phase_run_applies_each_phase_and_resumes(tmp_path: Path, monkeypa
     assert trainer.iteration == 2 and len(lines) == 2 and lines[0].startswith("phase 1/2 (a): iteration 1")
     assert trainer.cfg.env.rewards.foot_clearance == -2.0 and trainer.cfg.ppo.lr == 5e-4
     saved = torch.load(tmp_path / "checkpoint.pt", weights_only=True)
+    assert (tmp_path / "checkpoint_it00001.pt").exists() and (tmp_path / "checkpoint_it00002.pt").exists()
     assert saved["iteration"] == 2 and saved["config"]["env"]["rewards"]["foot_clearance"] == -2.0
     with (tmp_path / "metrics.csv").open() as f:
         assert [int(r["iteration"]) for r in csv.DictReader(f)] == [1, 2]
