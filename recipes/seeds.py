@@ -86,6 +86,11 @@ def main(argv: list[str] | None = None) -> None:
     command = a.command or "python recipes/seeds.py " + " ".join(argv)
     if a.jobs > 1:
         failed = run_jobs(train_args, a, command)
+        for s, cfg in cfgs.items():
+            ckpt = Path(cfg.out_dir) / "checkpoint.pt"
+            iteration = int(read_state(ckpt)["iteration"]) if ckpt.exists() else 0
+            if iteration < cfg.iterations:
+                print(f"seed {s} stands at iteration {iteration} of {cfg.iterations} (see its job's log)")
         write_summary(a.out_dir, a.seeds, physics, command)
         if failed:
             raise SystemExit(f"{len(failed)} of {a.jobs} jobs failed; see {', '.join(failed)}")

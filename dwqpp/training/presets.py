@@ -1,7 +1,7 @@
 """Named configs for the recipes (``--preset NAME``); a preset with a schedule is a run in declared phases.
 
 ``paper`` (the recipes' default) trains from scratch to the paper's training range (stairs to 27 cm, both runs of the
-grid, slopes, discrete obstacles, gaps) in six phases. ``cpu`` is its first phase alone, a single-phase run for
+grid, slopes, discrete obstacles, gaps) in six phases. ``cpu`` has its first phase's settings as one run, for
 experiments that set their own ``--iterations``; ``lineage`` is the released checkpoint's five phases; ``large`` is
 paper-sized for a GPU. The schedules and the reasons for each phase: ``docs/training.md``.
 """
@@ -71,8 +71,8 @@ LINEAGE = (
 )
 
 # The default schedule: the lineage's first four phases, then the paper's stair range (7-27 cm: levels 0-9 at 7.0,
-# 9.2, ..., 27.0 cm) with the clearance cost that held the climb best (-5 with look-ahead), first at the walking
-# lr and then at lr 3e-4 with the weight average, as the lineage's last phase (docs/training.md)
+# 9.2, ..., 27.0 cm) with the released last phase's clearance cost (-5 with look-ahead), first at the walking lr
+# and then at lr 3e-4 with the weight average, as the lineage's last phase (docs/training.md)
 PAPER_RANGE = ("--env.terrain.min-step-height", "0.07", "--env.terrain.max-step-height", "0.27")
 PAPER = (
     *LINEAGE[:4],
