@@ -46,38 +46,27 @@ def test_run_health_hand_case(tmp_path: Path) -> None:
 
 
 def test_seeds_recipe_trains_evaluates_and_resumes(tmp_path: Path) -> None:
+    """Two seeds trained and evaluated by two jobs side by side, tabulated; a second call (one job) does nothing."""
     spec = importlib.util.spec_from_file_location("seeds_recipe", ROOT / "recipes" / "seeds.py")
     recipe = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(recipe)
     argv = ["--seeds", "0", "1", "--out-dir", str(tmp_path), "--sets", "stairs_10", "--robots", "2", "--physics",
-            "nominal", "--", "--preset", "smoke", "--iterations", "1", "--env.num-envs", "8", "--env.nthread", "1",
-            "--torch-threads", "1"]
-    recipe.main(argv)
+            "nominal", "--", "--preset", "smoke", "--iterations", "1", "--env.num-envs", "8"]
+    recipe.main([*argv[:3], "--jobs", "2", *argv[3:]])
+    for job, seed in ((0, 0), (1, 1)):
+        log = (tmp_path / f"job{job}.log").read_text()
+        assert f"seed {seed}: " in log
+        assert json.loads((tmp_path / f"seed{seed}" / "eval" / "results.json").read_text())["iteration"] == 1
     table = json.loads((tmp_path / "seeds.json").read_text())
     assert table["seeds"] == [0, 1] and table["runs"]["0"]["iteration"] == 1
     cell = table["tables"]["nominal"]["stairs_rise0.10_run0.3"]["success_rate"]
     assert cell["seeds"] == [0, 1] and cell["min"] <= cell["mean"] <= cell["max"]
-    assert (tmp_path / "seeds.png").stat().st_size > 0 and "nominal physics (seeds 0, 1)" in (
-        tmp_path / "seeds.md").read_text()
+    md = (tmp_path / "seeds.md").read_text()
+    assert (tmp_path / "seeds.png").stat().st_size > 0 and "nominal physics (seeds 0, 1)" in md and "## Runs" in md
     evaluated = (tmp_path / "seed1" / "eval" / "results.json").stat().st_mtime_ns
     recipe.main(argv)                                             # again: nothing to train, nothing to re-evaluate
     assert (tmp_path / "seed1" / "eval" / "results.json").stat().st_mtime_ns == evaluated
     with pytest.raises(SystemExit, match="--seed is set per seed"):
         recipe.main([*argv, "--seed", "3"])
-
-
-def test_seeds_recipe_runs_jobs_side_by_side(tmp_path: Path) -> None:
-    spec = importlib.util.spec_from_file_location("seeds_recipe", ROOT / "recipes" / "seeds.py")
-    recipe = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(recipe)
-    argv = ["--seeds", "3", "4", "--jobs", "2", "--out-dir", str(tmp_path), "--sets", "stairs_10", "--robots", "2",
-            "--physics", "nominal", "--", "--preset", "smoke", "--iterations", "1", "--env.num-envs", "8"]
-    recipe.main(argv)
-    assert json.loads((tmp_path / "seeds.json").read_text())["seeds"] == [3, 4]
-    for job, seed in ((0, 3), (1, 4)):
-        log = (tmp_path / f"job{job}.log").read_text()
-        assert f"seed {seed}: " in log and (tmp_path / f"seed{seed}" / "eval" / "results.json").exists()
-        saved = json.loads((tmp_path / f"seed{seed}" / "eval" / "results.json").read_text())
-        assert saved["iteration"] == 1
     with pytest.raises(SystemExit, match="--jobs must be in \\[1, 2\\]"):
-        recipe.main([*argv[:4], "3", *argv[5:]])
+        recipe.main([*argv[:3], "--jobs", "3", *argv[3:]])
