@@ -76,13 +76,18 @@ def test_the_default_is_the_schedule_to_the_papers_stair_range() -> None:
     assert blind.blind and blind.schedule == PAPER and blind.out_dir == "runs/dreamwaq_blind"
 
 
-def test_a_two_phase_run_applies_each_phase_and_resumes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def two_phase_recipe(monkeypatch: pytest.MonkeyPatch):
+    """The recipe's parse with a preset "two": the schedule TWO over a tiny smoke config."""
     base = smoke_preset()
     tiny = dataclasses.replace(base, env=dataclasses.replace(base.env, num_envs=8, nthread=1), torch_threads=1,
                                ppo=dataclasses.replace(base.ppo, steps_per_env=8, minibatches=2, epochs=1),
                                schedule=TWO, iterations=2, checkpoint_every=1)
     monkeypatch.setitem(C.PRESETS, "two", lambda: tiny)
-    parse = recipe_parse()
+    return recipe_parse()
+
+
+def test_a_two_phase_run_applies_each_phase_and_resumes(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    parse = two_phase_recipe(monkeypatch)
     argv = ["--preset", "two", "--out-dir", str(tmp_path)]
     trainer, lines = run_schedule(parse, argv)
     assert trainer.iteration == 2 and len(lines) == 2 and lines[0].startswith("phase 1/2 (a): iteration 1")
@@ -107,12 +112,7 @@ def test_a_two_phase_run_applies_each_phase_and_resumes(tmp_path: Path, monkeypa
 
 
 def test_max_minutes_ends_the_schedule_between_phases(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
-    base = smoke_preset()
-    tiny = dataclasses.replace(base, env=dataclasses.replace(base.env, num_envs=8, nthread=1), torch_threads=1,
-                               ppo=dataclasses.replace(base.ppo, steps_per_env=8, minibatches=2, epochs=1),
-                               schedule=TWO, iterations=2, checkpoint_every=1)
-    monkeypatch.setitem(C.PRESETS, "two", lambda: tiny)
-    parse = recipe_parse()
+    parse = two_phase_recipe(monkeypatch)
     trainer, lines = run_schedule(parse, ["--preset", "two", "--out-dir", str(tmp_path), "--max-minutes", "1e-6"])
     assert trainer.iteration == 1 and len(lines) == 2                 # phase a done; phase b is not built
     assert "stopped in phase 'a' at iteration 1" in lines[1] and "larger" in lines[1]
