@@ -33,7 +33,7 @@ from dwqpp.evaluation.report import markdown, write_json
 from dwqpp.evaluation.runner import PHYSICS
 from dwqpp.evaluation.seeds import health_markdown, plot_seeds, run_health, seed_table, seeds_markdown
 from dwqpp.training.checkpoint import CheckpointError, read_policy, read_state
-from dwqpp.training.schedule import ScheduleError, preflight, train_command
+from dwqpp.training.schedule import ScheduleError, checkpoint_iteration, preflight, train_command
 from dwqpp.training.trainer import SetupError
 
 RECIPES = ("dreamwaqpp", "dreamwaq")
@@ -87,9 +87,7 @@ def main(argv: list[str] | None = None) -> None:
     if a.jobs > 1:
         failed = run_jobs(train_args, a, command)
         for s, cfg in cfgs.items():
-            ckpt = Path(cfg.out_dir) / "checkpoint.pt"
-            iteration = int(read_state(ckpt)["iteration"]) if ckpt.exists() else 0
-            if iteration < cfg.iterations:
+            if (iteration := checkpoint_iteration(cfg)) < cfg.iterations:
                 print(f"seed {s} stands at iteration {iteration} of {cfg.iterations} (see its job's log)")
         write_summary(a.out_dir, a.seeds, physics, command)
         if failed:
