@@ -4,6 +4,7 @@
     python recipes/seeds.py --recipe dreamwaq --seeds 0 1 2 --out-dir runs/seeds/blind
     python recipes/seeds.py --seeds 0 1 2 --out-dir runs/seeds/lr3e-4 -- --ppo.lr 3e-4 --max-minutes 480
     python recipes/seeds.py --seeds 0 1 --jobs 2 --out-dir runs/seeds/dreamwaqpp   # two seeds side by side
+    python recipes/seeds.py --seeds 0 1 2 --out-dir runs/seeds/dreamwaqpp --baseline runs/seeds/blind  # and the gap
 
 Everything after ``--`` goes to the training recipe (``recipes/dreamwaqpp.py`` or ``recipes/dreamwaq.py``) for every
 seed; ``--seed`` and ``--out-dir`` are set per seed (``OUT_DIR/seedS``). The command is resumable: run it again and
@@ -11,7 +12,9 @@ each seed continues where it stopped (a seed whose run reached its ``--iteration
 by ``--max-minutes``, which counts the run's whole wall time, continues with a larger value or without it, and the
 later seeds wait for it), each finished seed is evaluated once (``seedS/eval/``, again when its checkpoint moved
 on), and ``OUT_DIR/seeds.md``, ``seeds.json`` and ``seeds.png`` are rewritten from the seeds evaluated so far, with a
-table of each run's budget and health (skipped steps, trust-region stops, non-finite resets).
+table of each run's budget and health (skipped steps, trust-region stops, non-finite resets). ``--baseline DIR``
+(another seeds folder, e.g. the blind recipe's) adds to ``seeds.md`` both groups' success and the gap of their means,
+per physics and scenario, and says where their min-max ranges do not overlap.
 
 ``--jobs J`` runs the seeds in J processes side by side: the k-th seed of ``--seeds`` goes to job k mod J (one after
 another within a job), job j logs to ``OUT_DIR/job{j}.log``, each job gets an equal share of the CPUs as torch and
@@ -29,9 +32,9 @@ import sys
 from pathlib import Path
 
 from dwqpp.evaluation.protocol import SETS, evaluate
-from dwqpp.evaluation.report import markdown, write_json
+from dwqpp.evaluation.report import write_json, write_outputs
 from dwqpp.evaluation.runner import PHYSICS
-from dwqpp.evaluation.seeds import health_markdown, plot_seeds, run_health, seed_table, seeds_markdown
+from dwqpp.evaluation.seeds import gap_markdown, health_markdown, plot_seeds, run_health, seed_table, seeds_markdown
 from dwqpp.training.checkpoint import CheckpointError, read_policy, read_state
 from dwqpp.training.schedule import ScheduleError, checkpoint_iteration, preflight, train_command
 from dwqpp.training.trainer import SetupError
@@ -60,6 +63,9 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--robots", type=int, default=256, help="robots per scenario (the paper: 1,000)")
     p.add_argument("--physics", choices=[*PHYSICS, "both"], default="both")
     p.add_argument("--eval-seed", type=int, default=0, help="the evaluation's seed (the same for every run)")
+    p.add_argument("--baseline", type=Path, default=None,
+                   help="another seeds folder (e.g. the blind recipe's): seeds.md adds a table of the success of both "
+                        "and the gap of their means, from its seeds.json")
     p.add_argument("--jobs", type=int, default=1, help="processes side by side, each training its share of the seeds")
     p.add_argument("--no-summary", action="store_true", help=argparse.SUPPRESS)  # set for the jobs of --jobs
     p.add_argument("--command", default=None, help=argparse.SUPPRESS)  # the reports' command (jobs: the caller's)
@@ -70,6 +76,8 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
     if not 1 <= a.jobs <= len(a.seeds):
         raise SystemExit(f"--jobs must be in [1, {len(a.seeds)}] (at least one seed per job), got {a.jobs}")
+    if a.baseline is not None and not a.baseline.is_dir():
+        raise SystemExit(f"--baseline {a.baseline} is not a folder; give the --out-dir of another recipes/seeds.py run")
     for flag in ("--seed", "--out-dir", "--resume"):
         if flag in train_args:
             raise SystemExit(f"{flag} is set per seed by this recipe; leave it out of the training flags")
@@ -89,7 +97,7 @@ def main(argv: list[str] | None = None) -> None:
         for s, cfg in cfgs.items():
             if (iteration := checkpoint_iteration(cfg)) < cfg.iterations:
                 print(f"seed {s} stands at iteration {iteration} of {cfg.iterations} (see its job's log)")
-        write_summary(a.out_dir, a.seeds, physics, command)
+        write_summary(a.out_dir, a.seeds, physics, command, a.baseline)
         if failed:
             raise SystemExit(f"{len(failed)} of {a.jobs} jobs failed; see {', '.join(failed)}")
         return
@@ -108,7 +116,7 @@ def main(argv: list[str] | None = None) -> None:
             break
         evaluate_seed(run, f"seed{s}", a, physics, command)
     if not a.no_summary:
-        write_summary(a.out_dir, a.seeds, physics, command)
+        write_summary(a.out_dir, a.seeds, physics, command, a.baseline)
 
 
 def run_jobs(train_args: list[str], a: argparse.Namespace, command: str) -> list[str]:
@@ -149,17 +157,14 @@ def evaluate_seed(run: Path, name: str, a: argparse.Namespace, physics: list[str
     loaded = {name: read_policy(run)}
     both = {}
     for ph in physics:
-        results = evaluate(loaded, a.sets, robots=a.robots, seed=a.eval_seed, physics=ph)
-        results["iteration"] = iteration
-        both[ph] = results
-        (out / ph).mkdir(parents=True, exist_ok=True)
-        write_json(results, out / ph / "results.json")
-        (out / ph / "report.md").write_text(markdown(results, command))
-    write_json({"iteration": iteration, "physics": both}, done)
+        both[ph] = evaluate(loaded, a.sets, robots=a.robots, seed=a.eval_seed, physics=ph) | {"iteration": iteration}
+    write_outputs(both, out, command, subfolders=True, meta={"iteration": iteration})
 
 
-def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: str) -> None:
-    """seeds.md, seeds.json and seeds.png from every seed evaluated so far."""
+def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: str,
+                  baseline: Path | None = None) -> None:
+    """seeds.md, seeds.json and seeds.png from every seed evaluated so far; with ``baseline`` (another seeds folder)
+    seeds.md also compares the two groups' success."""
     evaluated = {}
     for s in seeds:
         f = out_dir / f"seed{s}" / "eval" / "results.json"
@@ -171,8 +176,13 @@ def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: 
     tables = {ph: seed_table({s: r[ph] for s, r in evaluated.items() if ph in r}) for ph in physics}
     health = {s: run_health(out_dir / f"seed{s}" / "metrics.csv") for s in evaluated}
     write_json({"seeds": sorted(evaluated), "tables": tables, "runs": health}, out_dir / "seeds.json")
-    (out_dir / "seeds.md").write_text(seeds_markdown(tables, f"{out_dir.name}: {len(evaluated)} seeds", command)
-                                      + "\n" + health_markdown(health))
+    md = seeds_markdown(tables, f"{out_dir.name}: {len(evaluated)} seeds", command) + "\n" + health_markdown(health)
+    if baseline is not None:
+        if (other := baseline / "seeds.json").exists():
+            md += "\n" + gap_markdown(tables, json.loads(other.read_text())["tables"], out_dir.name, baseline.name)
+        else:
+            print(f"--baseline: {other} does not exist yet (no seed of it evaluated); seeds.md has no comparison")
+    (out_dir / "seeds.md").write_text(md)
     plot_seeds(tables, out_dir / "seeds.png")
     print(f"wrote {out_dir / 'seeds.md'}, seeds.json and seeds.png ({len(evaluated)} of {len(seeds)} seeds)")
 

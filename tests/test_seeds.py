@@ -1,4 +1,5 @@
-"""Seeds as a tool: the mean, min and max table (hand-computed), and recipes/seeds.py trained, evaluated, resumed."""
+"""Seeds as a tool: the mean, min and max table and the gap table (hand-computed), recipes/seeds.py trained,
+evaluated, resumed, and recipes/release.py on its runs."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from dwqpp.evaluation.seeds import health_markdown, run_health, seed_table, seeds_markdown
+from dwqpp.evaluation.seeds import gap_markdown, health_markdown, run_health, seed_table, seeds_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -30,6 +31,18 @@ def test_seed_table_hand_case() -> None:
     assert "| stairs | 65.0 (50.0-80.0) | 5.0 (0.0-10.0) | 0.150 (0.100-0.200) |" in md
 
 
+def test_gap_markdown_hand_case() -> None:
+    ours = seed_table({0: results(0.9, 0.0), 1: results(0.7, 0.0)})             # 80.0 (70.0-90.0)
+    level = seed_table({0: results(0.75, 0.1)})                                  # inside that range
+    behind = seed_table({0: results(0.2, 0.1), 1: results(0.4, 0.3)})           # 30.0 (20.0-40.0)
+    md = gap_markdown({"nominal": ours}, {"nominal": behind}, "dwqpp", "blind")
+    assert "| stairs | 80.0 (70.0-90.0) | 30.0 (20.0-40.0) | +50.0 | ahead |" in md
+    assert "| stairs | 30.0 (20.0-40.0) | 80.0 (70.0-90.0) | -50.0 | behind |" in gap_markdown(
+        {"nominal": behind}, {"nominal": ours}, "a", "b")
+    assert "| +5.0 | no |" in gap_markdown({"nominal": ours}, {"nominal": level}, "a", "b")
+    assert "###" not in gap_markdown({"nominal": ours}, {"randomized": ours}, "a", "b")  # no physics in common
+
+
 def test_run_health_hand_case(tmp_path: Path) -> None:
     f = tmp_path / "metrics.csv"
     # nonfinite_resets is the env's running total: +2 at iteration 2, a resume after 3 rebuilds the env (0), +1 at 5
@@ -45,14 +58,28 @@ def test_run_health_hand_case(tmp_path: Path) -> None:
     assert run_health(f) is None and run_health(tmp_path / "missing.csv") is None
 
 
-def test_seeds_recipe_trains_evaluates_and_resumes(tmp_path: Path) -> None:
-    """Two seeds trained and evaluated by two jobs side by side, tabulated; a second call (one job) does nothing."""
-    spec = importlib.util.spec_from_file_location("seeds_recipe", ROOT / "recipes" / "seeds.py")
-    recipe = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(recipe)
-    argv = ["--seeds", "0", "1", "--out-dir", str(tmp_path), "--sets", "stairs_10", "--robots", "2", "--physics",
-            "nominal", "--", "--preset", "smoke", "--iterations", "1", "--env.num-envs", "8"]
-    recipe.main([*argv[:3], "--jobs", "2", *argv[3:]])
+def load_recipe(name: str):
+    spec = importlib.util.spec_from_file_location(f"{name}_recipe", ROOT / "recipes" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+ARGV = ["--sets", "stairs_10", "--robots", "2", "--physics", "nominal", "--", "--preset", "smoke", "--iterations", "1",
+        "--env.num-envs", "8"]
+
+
+@pytest.fixture(scope="module")
+def seeds_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """Two seeds trained and evaluated by two jobs side by side."""
+    out = tmp_path_factory.mktemp("seeds")
+    load_recipe("seeds").main(["--seeds", "0", "1", "--jobs", "2", "--out-dir", str(out), *ARGV])
+    return out
+
+
+def test_seeds_recipe_trains_evaluates_and_resumes(seeds_run: Path) -> None:
+    """The two jobs' seeds tabulated; a second call (one job) does nothing but the table, with a baseline's gap."""
+    recipe, tmp_path = load_recipe("seeds"), seeds_run
     for job, seed in ((0, 0), (1, 1)):
         log = (tmp_path / f"job{job}.log").read_text()
         assert f"seed {seed}: " in log
@@ -63,10 +90,36 @@ def test_seeds_recipe_trains_evaluates_and_resumes(tmp_path: Path) -> None:
     assert cell["seeds"] == [0, 1] and cell["min"] <= cell["mean"] <= cell["max"]
     md = (tmp_path / "seeds.md").read_text()
     assert (tmp_path / "seeds.png").stat().st_size > 0 and "nominal physics (seeds 0, 1)" in md and "## Runs" in md
+    assert (tmp_path / "seed0" / "eval" / "nominal" / "report.md").exists()
     evaluated = (tmp_path / "seed1" / "eval" / "results.json").stat().st_mtime_ns
-    recipe.main(argv)                                             # again: nothing to train, nothing to re-evaluate
+    argv = ["--seeds", "0", "1", "--out-dir", str(tmp_path), *ARGV]
+    recipe.main([*argv[:3], "--baseline", str(tmp_path), *argv[3:]])   # nothing to train or evaluate; its own gap
     assert (tmp_path / "seed1" / "eval" / "results.json").stat().st_mtime_ns == evaluated
+    assert f"## {tmp_path.name} against {tmp_path.name}" in (tmp_path / "seeds.md").read_text()
     with pytest.raises(SystemExit, match="--seed is set per seed"):
         recipe.main([*argv, "--seed", "3"])
     with pytest.raises(SystemExit, match="--jobs must be in \\[1, 2\\]"):
         recipe.main([*argv[:3], "--jobs", "3", *argv[3:]])
+    with pytest.raises(SystemExit, match=r"--baseline .* is not a folder"):
+        recipe.main([*argv[:3], "--baseline", str(tmp_path / "missing"), *argv[3:]])
+
+
+def test_release_of_a_seed(seeds_run: Path, tmp_path: Path) -> None:
+    """recipes/release.py: the release's files and model card, and what it refuses before writing anything."""
+    release = load_recipe("release").main
+    args = [str(seeds_run / "seed0"), "--name", "smoke", "--to", str(tmp_path), "--command", "python x.py"]
+    with pytest.raises(SystemExit, match="does not exist: RUN must be"):
+        release([str(seeds_run), *args[1:]])
+    release([*args, "--seeds-dir", str(seeds_run), "--pair", "other"])
+    dest = tmp_path / "smoke"
+    for f in ("checkpoint.pt", "metrics.csv", "learning_curve.png", "eval/results.json", "eval/report.md",
+              "eval/nominal/results.json", "eval/nominal/report.md"):
+        assert (dest / f).stat().st_size > 0, f
+    card = (dest / "README.md").read_text()
+    assert card.startswith("# `checkpoints/smoke/`: DreamWaQ++ on the Go1") and "`python x.py`" in card
+    assert "`checkpoints/other/`" in card and "## Run health" in card and "This run is seed 0." in card
+    assert "| stairs_rise0.10_run0.3 | nominal |" in card                       # stairs_10: a scenario, not a sweep
+    with pytest.raises(SystemExit, match="exists and is not empty; pass --force"):
+        release(args)
+    release([*args, "--force"])
+    assert "Among its seeds" not in (dest / "README.md").read_text()

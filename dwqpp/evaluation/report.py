@@ -100,3 +100,30 @@ def plot_success_vs_rise(results: dict, sweep: str, path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=120)
     plt.close(fig)
+
+
+def write_outputs(by_physics: dict[str, dict], out: Path, command: str, *, subfolders: bool | None = None,
+                  extra: dict[str, str] | None = None, meta: dict | None = None) -> None:
+    """The evaluation's files: per physics ``results.json``, ``report.md`` and (with a stair sweep)
+    ``stair_success.png``.
+
+    They go to ``out/<physics>/`` when ``subfolders`` (default: when there are two physics), else to ``out``. With
+    subfolders, ``out/report.md`` also holds every physics' report, each labelled, and ``out/results.json`` has
+    ``{"robots", "seed", "physics": {physics: results}}`` plus ``meta``. ``extra``: physics -> Markdown appended to
+    that physics' report (e.g. video links).
+    """
+    subfolders = len(by_physics) > 1 if subfolders is None else subfolders
+    reports = []
+    for ph, results in by_physics.items():
+        where = out / ph if subfolders else out
+        where.mkdir(parents=True, exist_ok=True)
+        write_json(results, where / "results.json")
+        reports.append(markdown(results, command) + (extra or {}).get(ph, ""))
+        (where / "report.md").write_text(reports[-1])
+        if "stair_sweep" in results["sets"]:
+            plot_success_vs_rise(results, "stair_sweep", where / "stair_success.png")
+    if subfolders:
+        (out / "report.md").write_text("\n\n".join(reports))
+        first = next(iter(by_physics.values()))
+        write_json({"robots": first["robots"], "seed": first["seed"], "physics": by_physics, **(meta or {})},
+                   out / "results.json")

@@ -62,6 +62,32 @@ def seeds_markdown(tables: dict[str, dict], title: str, command: str) -> str:
     return "\n".join(lines)
 
 
+def gap_markdown(tables: dict[str, dict], baseline: dict[str, dict], name: str, baseline_name: str) -> str:
+    """Success of two seed groups side by side, per physics and scenario both have, and the gap of their means.
+
+    ``tables`` and ``baseline``: physics -> :func:`seed_table` of each group. "apart" says whether the two groups'
+    min-max ranges do not overlap (``ahead`` / ``behind``), the project's bar for a difference that counts; with one
+    seed in a group its range is that seed's value.
+    """
+    lines = [f"## {name} against {baseline_name}", "",
+             f"Success [%], mean (min-max) over each group's seeds; gap: {name}'s mean minus {baseline_name}'s, in "
+             "points; apart: whether the two min-max ranges do not overlap.", ""]
+    for physics, table in tables.items():
+        other = baseline.get(physics, {})
+        rows = [(sc, table[sc]["success_rate"], other[sc]["success_rate"]) for sc in table
+                if "success_rate" in table[sc] and "success_rate" in other.get(sc, {})]
+        if not rows:
+            continue
+        lines += [f"### {physics} physics", "", f"| scenario | {name} | {baseline_name} | gap [points] | apart |",
+                  "|---|---|---|---|---|"]
+        for sc, a, b in rows:
+            apart = "ahead" if a["min"] > b["max"] else "behind" if a["max"] < b["min"] else "no"
+            lines.append(f"| {sc} | {a['mean']:.1f} ({a['min']:.1f}-{a['max']:.1f}) | {b['mean']:.1f} "
+                         f"({b['min']:.1f}-{b['max']:.1f}) | {a['mean'] - b['mean']:+.1f} | {apart} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def run_health(metrics_csv: Path) -> dict[str, float] | None:
     """What one seed's run spent and what went wrong in it, from its ``metrics.csv`` (one row per iteration).
 
