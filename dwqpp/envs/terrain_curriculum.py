@@ -60,3 +60,23 @@ def assign_columns(num_envs: int, num_cols: int, device: torch.device | str = "c
 def spawn_origins(tile_origins: Tensor, levels: Tensor, cols: Tensor) -> Tensor:
     """Spawn points of robots: tile_origins [L, C_tiles, 3] gathered at (levels [N], cols [N]) -> [N, 3]."""
     return tile_origins[levels, cols]
+
+
+def levels_by_kind(levels: Tensor, cols: Tensor, columns: tuple[str, ...]) -> dict[str, float]:
+    """Mean curriculum level of the robots on each tile kind: where the curriculum holds, say, the stairs-up robots.
+
+    Args:
+        levels: [N] int64 current level of each robot.
+        cols: [N] int64 grid column of each robot.
+        columns: the kind of each grid column (``TerrainCfg.columns``).
+
+    Returns:
+        kind -> mean level over the robots whose column has that kind, for every kind in ``columns`` (nan for a kind
+        no robot is on).
+    """
+    kind_of = torch.tensor([sorted(set(columns)).index(k) for k in columns], device=cols.device)[cols]  # [N]
+    out = {}
+    for i, kind in enumerate(sorted(set(columns))):
+        mask = kind_of == i
+        out[kind] = float(levels[mask].float().mean()) if bool(mask.any()) else float("nan")
+    return out

@@ -15,15 +15,22 @@ PANELS = (("reward_per_step", "reward / step"), ("track_err_xy", "xy tracking er
 
 
 def plot_learning_curve(metrics_csv: Path, png: Path) -> None:
-    """Four panels against wall time [min]: reward per step, tracking error, episode length, terrain level."""
+    """Four panels against wall time [min]: reward per step, tracking error, episode length, terrain level (all
+    robots, and the stairs-up robots where ``metrics.csv`` has their column)."""
     with Path(metrics_csv).open() as f:
         rows = list(csv.DictReader(f))
     if not rows:
         raise ValueError(f"{metrics_csv} has no rows")
     t = [float(r["wall_s"]) / 60 for r in rows]
     fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
+    def values(key: str) -> list[float]:
+        return [float(r[key]) if r.get(key) not in (None, "", "nan") else float("nan") for r in rows]
+
     for ax, (key, label) in zip(axes.ravel(), PANELS, strict=True):
-        ax.plot(t, [float(r[key]) if r[key] not in ("", "nan") else float("nan") for r in rows], lw=1)
+        ax.plot(t, values(key), lw=1, label="all robots")
+        if key == "terrain_level" and "level_stairs_up" in rows[-1]:       # where the stairs-up robots are held
+            ax.plot(t, values("level_stairs_up"), lw=1, label="stairs up")
+            ax.legend(fontsize=7)
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
     for ax in axes[-1]:

@@ -28,6 +28,7 @@ from tqdm import tqdm
 
 from dwqpp import keys
 from dwqpp.envs import layout
+from dwqpp.envs.terrain_curriculum import levels_by_kind
 from dwqpp.objectives.dreamwaqpp_loss import sum_losses
 from dwqpp.objectives.fused_loss import FusedDreamWaQppLoss, native_bf16
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
@@ -89,7 +90,8 @@ class Trainer(TrainerState):
         if source is not None:
             self.load_state_dict(source[1], str(source[0]))
         self.base_env.set_reward_weights(self.curriculum.weights())
-        self._fields = METRICS + tuple(f"rew_{n}" for n in self.base_env.reward_term_names)   # metrics.csv columns
+        self._fields = (METRICS + tuple(f"level_{k}" for k in sorted(set(cfg.env.terrain.columns)))  # metrics.csv
+                        + tuple(f"rew_{n}" for n in self.base_env.reward_term_names))
         self._fields = continue_metrics_csv(self.out / "metrics.csv", self._fields, self.iteration)
         self._loggers = run_loggers(self.out, self.iteration)          # no duplicate steps after a resume
 
@@ -211,6 +213,9 @@ class Trainer(TrainerState):
         self.optim.zero_grad(set_to_none=True)
         means = {k: v / max(count, 1) for k, v in sums.items()}
         terms = {f"rew_{k}": v for k, v in self.base_env.pop_reward_terms().items()}   # local collector's env only
+        if self.cfg.collector == "local":                                 # each tile kind's mean curriculum level
+            by_kind = levels_by_kind(self.base_env.task.levels, self.base_env.task.cols, self.cfg.env.terrain.columns)
+            terms |= {f"level_{k}": v for k, v in by_kind.items()}
         sched = self.loss.end_of_iteration(recon_p=means.get("recon_p"), recon_e=means.get("recon_e"),
                                            returns=stats.pop("_returns"))
         self.base_env.set_reward_weights(self.curriculum.step())

@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from dwqpp.envs.terrain_curriculum import assign_columns, initial_levels, spawn_origins, update_levels
+from dwqpp.envs.terrain_curriculum import assign_columns, initial_levels, levels_by_kind, spawn_origins, update_levels
 
 
 def test_update_levels_hand_cases() -> None:
@@ -57,3 +59,11 @@ def test_columns_spawn_and_initial_levels() -> None:
     assert torch.equal(out, torch.stack([origins[1, 2], origins[0, 1]]))
     with pytest.raises(ValueError, match="max_init_level"):
         initial_levels(5, -1, 10, generator=torch.Generator())
+
+
+def test_levels_by_kind_hand_case() -> None:
+    """Four columns (flat, stairs_up, stairs_up, gap), five robots; the gap column has no robot."""
+    levels = torch.tensor([1, 4, 2, 0, 3])
+    cols = torch.tensor([0, 1, 2, 0, 1])
+    out = levels_by_kind(levels, cols, ("flat", "stairs_up", "stairs_up", "gap"))
+    assert out["flat"] == 0.5 and out["stairs_up"] == 3.0 and math.isnan(out["gap"]) and len(out) == 3

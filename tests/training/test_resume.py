@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import csv
 import dataclasses
+import math
 import subprocess
 import sys
 from pathlib import Path
@@ -111,3 +113,29 @@ def test_truncate_scalar_csv_drops_the_steps_past_the_checkpoint(tmp_path: Path)
     f.write_text("1,0.5\n2,0.25\n3,1.0\n4,2.0\n")
     assert truncate_scalar_csv(f, 2) == 2 and f.read_text() == "1,0.5\n2,0.25\n"
     assert truncate_scalar_csv(f, 5) == 0 and f.read_text() == "1,0.5\n2,0.25\n"
+
+
+def test_metrics_csv_logs_each_tile_kinds_level(run_dir: Path) -> None:
+    """One ``level_<kind>`` column per kind of the grid, each a mean level inside the grid's levels."""
+    cfg = tiny(run_dir)
+    rows = list(csv.DictReader((run_dir / "metrics.csv").open()))
+    kinds = sorted(set(cfg.env.terrain.columns))
+    assert kinds and all(f"level_{k}" in rows[-1] for k in kinds)
+    values = [v for k in kinds if math.isfinite(v := float(rows[-1][f"level_{k}"]))]    # nan: no robot on it
+    assert values and all(0.0 <= v <= len(cfg.env.terrain.difficulties) - 1 for v in values), values
+
+
+def test_level_report_reads_a_run_folder(run_dir: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``python -m dwqpp.training.levels``: a line per tile kind whose robots add up to the run's; a bad path in one
+    line."""
+    from dwqpp.training.levels import main
+
+    main([str(run_dir)])
+    out = capsys.readouterr().out.splitlines()
+    cfg = tiny(run_dir)
+    assert out[0].startswith(f"{run_dir / 'checkpoint.pt'}: iteration 2, 8 robots")
+    rows = out[2:]
+    assert sorted(r.split()[0] for r in rows) == sorted(set(cfg.env.terrain.columns))
+    assert sum(int(r.split()[1]) for r in rows) == 8
+    with pytest.raises(SystemExit, match="does not exist"):
+        main([str(run_dir / "missing.pt")])

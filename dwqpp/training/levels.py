@@ -1,0 +1,62 @@
+"""Where a run's terrain curriculum holds its robots: each tile kind's levels, read from a checkpoint.
+
+    python -m dwqpp.training.levels runs/dreamwaqpp/checkpoint.pt [more checkpoints]
+
+Prints, per tile kind of the checkpoint's grid, the number of robots on it, their mean level, the step rise (or
+slope, gap) of that mean level, and a histogram over the levels. A run whose stairs-up robots stay on the lowest
+levels trains on low steps whatever the grid's top level is.
+"""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+from pathlib import Path
+
+from dwqpp.envs.terrain import tile_params
+from dwqpp.envs.terrain_curriculum import levels_by_kind
+from dwqpp.training.checkpoint import CheckpointError, read_state, resolve_checkpoint
+from dwqpp.training.config_io import config_from_dict
+
+
+def _difficulty(difficulties: tuple[float, ...], level: float) -> float:
+    """The difficulty at a fractional level, linear between the two levels around it."""
+    lo = min(int(level), len(difficulties) - 1)
+    hi = min(lo + 1, len(difficulties) - 1)
+    return difficulties[lo] + (difficulties[hi] - difficulties[lo]) * (level - lo)
+
+
+def level_report(path: Path) -> list[str]:
+    """The lines printed for one checkpoint (see the module docstring)."""
+    state = read_state(path)
+    cfg = config_from_dict(state["config"]).env.terrain
+    levels = state["terrain_levels"].long()                                       # [N]
+    cols = levels.new_tensor(range(levels.numel())) % cfg.num_cols                # the task's column of robot n
+    means = levels_by_kind(levels, cols, cfg.columns)
+    kind_of = [cfg.columns[c] for c in cols.tolist()]
+    lines = [f"{path}: iteration {state['iteration']}, {levels.numel()} robots, {len(cfg.difficulties)} levels",
+             f"{'kind':<14} {'robots':>6} {'mean level':>10} {'at the mean':>12}  robots per level 0.."]
+    for kind, mean in means.items():
+        on = [lv for lv, k in zip(levels.tolist(), kind_of, strict=True) if k == kind]
+        hist = Counter(on)
+        p = tile_params(cfg, kind, _difficulty(cfg.difficulties, mean)) if on else None
+        at = ("" if p is None else f"rise {100 * p.step_rise:.1f} cm" if "stairs" in kind else
+              f"slope {p.slope:.2f}" if "slope" in kind else f"gap {p.gap_width:.2f} m" if kind == "gap" else "")
+        lines.append(f"{kind:<14} {len(on):>6} {mean:>10.2f} {at:>12}  "
+                     + " ".join(str(hist.get(lv, 0)) for lv in range(len(cfg.difficulties))))
+    return lines
+
+
+def main(argv: list[str] | None = None) -> None:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("checkpoints", nargs="+", help="checkpoint files or run folders")
+    a = p.parse_args(argv)
+    for c in a.checkpoints:
+        try:
+            print("\n".join(level_report(resolve_checkpoint(c))))
+        except CheckpointError as e:
+            raise SystemExit(str(e)) from None
+
+
+if __name__ == "__main__":
+    main()
