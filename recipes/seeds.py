@@ -34,7 +34,15 @@ from pathlib import Path
 from dwqpp.evaluation.protocol import SETS, evaluate
 from dwqpp.evaluation.report import write_json, write_outputs
 from dwqpp.evaluation.runner import PHYSICS
-from dwqpp.evaluation.seeds import gap_markdown, health_markdown, plot_seeds, run_health, seed_table, seeds_markdown
+from dwqpp.evaluation.seeds import (
+    bar_markdown,
+    gap_markdown,
+    health_markdown,
+    plot_seeds,
+    run_health,
+    seed_table,
+    seeds_markdown,
+)
 from dwqpp.training.checkpoint import CheckpointError, read_policy, read_state
 from dwqpp.training.schedule import ScheduleError, checkpoint_iteration, preflight, train_command
 from dwqpp.training.trainer import SetupError
@@ -177,11 +185,14 @@ def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: 
     health = {s: run_health(out_dir / f"seed{s}" / "metrics.csv") for s in evaluated}
     write_json({"seeds": sorted(evaluated), "tables": tables, "runs": health}, out_dir / "seeds.json")
     md = seeds_markdown(tables, f"{out_dir.name}: {len(evaluated)} seeds", command) + "\n" + health_markdown(health)
+    base_tables = None
     if baseline is not None:
         if (other := baseline / "seeds.json").exists():
-            md += "\n" + gap_markdown(tables, json.loads(other.read_text())["tables"], out_dir.name, baseline.name)
+            base_tables = json.loads(other.read_text())["tables"]
+            md += "\n" + gap_markdown(tables, base_tables, out_dir.name, baseline.name)
         else:
             print(f"--baseline: {other} does not exist yet (no seed of it evaluated); seeds.md has no comparison")
+    md += "\n" + bar_markdown(tables, base_tables)
     (out_dir / "seeds.md").write_text(md)
     plot_seeds(tables, out_dir / "seeds.png")
     print(f"wrote {out_dir / 'seeds.md'}, seeds.json and seeds.png ({len(evaluated)} of {len(seeds)} seeds)")

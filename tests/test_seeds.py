@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from dwqpp.evaluation.seeds import gap_markdown, health_markdown, run_health, seed_table, seeds_markdown
+from dwqpp.evaluation.seeds import bar_markdown, gap_markdown, health_markdown, run_health, seed_table, seeds_markdown
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -41,6 +41,25 @@ def test_gap_markdown_hand_case() -> None:
         {"nominal": behind}, {"nominal": ours}, "a", "b")
     assert "| +5.0 | no |" in gap_markdown({"nominal": ours}, {"nominal": level}, "a", "b")
     assert "###" not in gap_markdown({"nominal": ours}, {"randomized": ours}, "a", "b")  # no physics in common
+
+
+def test_bar_markdown_hand_case() -> None:
+    def res(scores: dict[str, tuple[float, float, float]]) -> dict:
+        return {"checkpoints": {"any": {sc: {"success_rate": s, "fall_rate": f, "track_err_mean": t}
+                                        for sc, (s, f, t) in scores.items()}}}
+
+    ours = seed_table({0: res({"stairs_rise0.15_run0.3": (0.85, 0.0, 0.3), "stairs_rise0.20_run0.6": (0.4, 0.1, 0.3),
+                               "stairs_rise0.05_run0.3": (1.0, 0.0, 0.1), "flat": (1.0, 0.06, 0.1)})})
+    blind = seed_table({0: res({"stairs_rise0.15_run0.3": (0.6, 0.0, 0.3), "stairs_rise0.20_run0.6": (0.1, 0.0, 0.3)})})
+    md = bar_markdown({"nominal": ours}, {"nominal": blind})
+    assert "| success >= 80 % | nominal | stairs_rise0.15_run0.3 | 85.0 | yes |" in md
+    assert "| lead >= 20 points | nominal | stairs_rise0.15_run0.3 | +25.0 | yes |" in md
+    assert "| success >= 50 % | nominal | stairs_rise0.20_run0.6 | 40.0 | **no** |" in md
+    assert "| lead >= 20 points | nominal | stairs_rise0.20_run0.6 | +30.0 | yes |" in md
+    assert "| falls < 5 % | nominal | flat | 6.0 | **no** |" in md
+    assert "| tracking < 0.15 m/s | nominal | flat | 0.100 | yes |" in md
+    assert "rise0.05" not in md and "4 of 6 figures meet it." in md                # 5 cm is not on the bar
+    assert bar_markdown({"nominal": seed_table({0: res({"discrete": (1.0, 0.0, 0.1)})})}) == ""
 
 
 def test_run_health_hand_case(tmp_path: Path) -> None:
@@ -95,7 +114,8 @@ def test_seeds_recipe_trains_evaluates_and_resumes(seeds_run: Path) -> None:
     argv = ["--seeds", "0", "1", "--out-dir", str(tmp_path), *ARGV]
     recipe.main([*argv[:3], "--baseline", str(tmp_path), *argv[3:]])   # nothing to train or evaluate; its own gap
     assert (tmp_path / "seed1" / "eval" / "results.json").stat().st_mtime_ns == evaluated
-    assert f"## {tmp_path.name} against {tmp_path.name}" in (tmp_path / "seeds.md").read_text()
+    md = (tmp_path / "seeds.md").read_text()
+    assert f"## {tmp_path.name} against {tmp_path.name}" in md and "## Against the release bar" in md
     with pytest.raises(SystemExit, match="--seed is set per seed"):
         recipe.main([*argv, "--seed", "3"])
     with pytest.raises(SystemExit, match="--jobs must be in \\[1, 2\\]"):

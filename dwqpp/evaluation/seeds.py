@@ -88,6 +88,42 @@ def gap_markdown(tables: dict[str, dict], baseline: dict[str, dict], name: str, 
     return "\n".join(lines)
 
 
+# The release bar (docs/training.md, "The release bar"): mean success [%] over the seeds at each rise on both stair
+# runs and both physics; flat and rough falls [%] and tracking error [m/s]; the lead [points] over the blind baseline.
+STAIR_BAR = {0.10: 90.0, 0.15: 80.0, 0.20: 50.0}
+LOCOMOTION_BAR = {"fall_rate": ("falls < 5 %", 5.0, "{:.1f}"),                   # key: (label, limit, format)
+                  "track_err_mean": ("tracking < 0.15 m/s", 0.15, "{:.3f}")}
+LEAD_BAR = {0.15: 20.0, 0.20: 20.0}
+
+
+def bar_markdown(tables: dict[str, dict], baseline: dict[str, dict] | None = None) -> str:
+    """Each figure of the release bar that the tables hold (mean over the seeds) and whether it is met; the lead
+    over ``baseline`` (the blind seeds' tables) where given. Empty when the tables hold none of the bar's scenarios."""
+    rows = []
+    for physics, table in tables.items():
+        for scenario, metrics in table.items():
+            if "_rise" in scenario and (c := metrics.get("success_rate")) is not None:
+                rise = round(float(scenario.split("_rise")[1].split("_run")[0]), 2)
+                if rise in STAIR_BAR:
+                    rows.append((f"success >= {STAIR_BAR[rise]:.0f} %", physics, scenario, f"{c['mean']:.1f}",
+                                 c["mean"] >= STAIR_BAR[rise]))
+                other = (baseline or {}).get(physics, {}).get(scenario, {}).get("success_rate")
+                if rise in LEAD_BAR and other is not None:
+                    lead = c["mean"] - other["mean"]
+                    rows.append((f"lead >= {LEAD_BAR[rise]:.0f} points", physics, scenario, f"{lead:+.1f}",
+                                 lead >= LEAD_BAR[rise]))
+            if scenario in ("flat", "rough"):
+                for key, (label, limit, fmt) in LOCOMOTION_BAR.items():
+                    if (c := metrics.get(key)) is not None:
+                        rows.append((label, physics, scenario, fmt.format(c["mean"]), c["mean"] < limit))
+    if not rows:
+        return ""
+    lines = ["## Against the release bar", "", f"{sum(r[4] for r in rows)} of {len(rows)} figures meet it.", "",
+             "| bar | physics | scenario | mean over the seeds | met |", "|---|---|---|---|---|"]
+    lines += [f"| {bar} | {ph} | {sc} | {v} | {'yes' if met else '**no**'} |" for bar, ph, sc, v, met in rows]
+    return "\n".join([*lines, ""])
+
+
 def run_health(metrics_csv: Path) -> dict[str, float] | None:
     """What one seed's run spent and what went wrong in it, from its ``metrics.csv`` (one row per iteration).
 
