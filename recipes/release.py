@@ -8,7 +8,8 @@ with one subfolder per physics). The release copies the checkpoint and ``metrics
 copies ``eval/`` and completes it (each physics' ``stair_success.png``, a top-level ``report.md`` holding both
 physics, labelled), and writes ``README.md``, the model card (``dwqpp/evaluation/model_card.py``): the command, the
 schedule's phases, iterations, frames and wall time, the run's health, the stair sweep, locomotion and
-policy-performance tables, and, with ``--seeds-dir``, this seed beside the mean, min and max of all its seeds.
+policy-performance tables, and, with ``--seeds-dir``, this seed beside the mean, min and max of all its seeds (whose
+``seeds.md``, with its table against the release bar, is copied to ``eval/seeds/``).
 Everything is checked before anything is written: a run that has not reached its ``--iterations``, an evaluation of
 another iteration, and an existing release (without ``--force``) are refused.
 """
@@ -82,6 +83,11 @@ def main(argv: list[str] | None = None) -> None:
         reports.append((dest / "eval" / ph / "report.md").read_text())
     (dest / "eval" / "report.md").write_text("\n\n".join(reports))
     seeds = json.loads((a.seeds_dir / "seeds.json").read_text())["tables"] if a.seeds_dir else None
+    if a.seeds_dir is not None:                          # the seed group's tables, the release bar among them
+        (dest / "eval" / "seeds").mkdir()
+        for f in ("seeds.md", "seeds.json", "seeds.png"):
+            if (a.seeds_dir / f).exists():
+                shutil.copy2(a.seeds_dir / f, dest / "eval" / "seeds" / f)
     policy = "blind DreamWaQ" if state["config"]["blind"] else "DreamWaQ++"
     card = model_card(a.name, policy=f"{policy} on the Go1", command=a.command, config=state["config"], state=state,
                       health=run_health(dest / "metrics.csv"), by_physics=by_physics, seeds=seeds, pair=a.pair)

@@ -139,6 +139,7 @@ def test_release_of_a_seed(seeds_run: Path, tmp_path: Path) -> None:
     assert card.startswith("# `checkpoints/smoke/`: DreamWaQ++ on the Go1") and "`python x.py`" in card
     assert "`checkpoints/other/`" in card and "## Run health" in card and "This run is seed 0." in card
     assert "| stairs_rise0.10_run0.3 | nominal |" in card                       # stairs_10: a scenario, not a sweep
+    assert "## Against the release bar" in (dest / "eval" / "seeds" / "seeds.md").read_text()
     with pytest.raises(SystemExit, match="exists and is not empty; pass --force"):
         release(args)
     release([*args, "--force"])

@@ -100,5 +100,6 @@ def model_card(name: str, *, policy: str, command: str, config: dict, state: dic
     if seeds:
         standing = seed_standing(by_physics, seeds, int(config["seed"]))
         if standing:
-            lines += ["## Among its seeds", "", *standing, ""]
+            lines += ["## Among its seeds", "", *standing, "",
+                      "All the seeds' tables, with the release bar: `eval/seeds/seeds.md`.", ""]
     return "\n".join(lines)

@@ -23,6 +23,7 @@ def plot_learning_curve(metrics_csv: Path, png: Path) -> None:
         raise ValueError(f"{metrics_csv} has no rows")
     t = [float(r["wall_s"]) / 60 for r in rows]
     fig, axes = plt.subplots(2, 2, figsize=(9, 6), sharex=True)
+
     def values(key: str) -> list[float]:
         return [float(r[key]) if r.get(key) not in (None, "", "nan") else float("nan") for r in rows]
 
