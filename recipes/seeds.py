@@ -44,6 +44,7 @@ from dwqpp.evaluation.seeds import (
     seeds_markdown,
 )
 from dwqpp.training.checkpoint import CheckpointError, read_policy, read_state
+from dwqpp.training.levels import stairs_up_level
 from dwqpp.training.schedule import ScheduleError, checkpoint_iteration, preflight, train_command
 from dwqpp.training.trainer import SetupError
 
@@ -183,6 +184,9 @@ def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: 
         return
     tables = {ph: seed_table({s: r[ph] for s, r in evaluated.items() if ph in r}) for ph in physics}
     health = {s: run_health(out_dir / f"seed{s}" / "metrics.csv") for s in evaluated}
+    for s, h in health.items():                              # where the curriculum left the stairs-up robots
+        if h is not None:
+            h |= stairs_up_level(read_state(out_dir / f"seed{s}" / "checkpoint.pt"))
     write_json({"seeds": sorted(evaluated), "tables": tables, "runs": health}, out_dir / "seeds.json")
     md = seeds_markdown(tables, f"{out_dir.name}: {len(evaluated)} seeds", command) + "\n" + health_markdown(health)
     base_tables = None

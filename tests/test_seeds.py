@@ -73,6 +73,8 @@ def test_run_health_hand_case(tmp_path: Path) -> None:
                  "nonfinite_resets": 3.0}
     assert "| 7 | 5 | 500 | 2.00 | 4 | 1 | 3 |" in health_markdown({7: h})
     assert "| 8 | no metrics.csv |" in health_markdown({8: None})
+    level = {"stairs_up_level": 1.5, "stairs_up_rise_cm": 10.3}
+    assert "| 4 | 1 | 3 | 1.50 (10.3 cm) |" in health_markdown({7: h | level})
     f.write_text("iteration,frames\n")
     assert run_health(f) is None and run_health(tmp_path / "missing.csv") is None
 

@@ -163,16 +163,19 @@ def run_health(metrics_csv: Path) -> dict[str, float] | None:
 
 
 def health_markdown(health: dict[int, dict[str, float] | None]) -> str:
-    """A row per seed: the run's budget and its totals of skipped steps, guard stops and non-finite resets."""
+    """A row per seed: the run's budget, its totals of skipped steps, guard stops and non-finite resets, and (where
+    ``health`` has it, see :func:`dwqpp.training.levels.stairs_up_level`) the stairs-up robots' mean level."""
     lines = ["## Runs", "", "Wall time is the run's own clock (slower per iteration when runs share the machine).", "",
              "| seed | iterations | frames | wall time [h] | skipped minibatch steps | trust-region stops | "
-             "non-finite resets |", "|---|---|---|---|---|---|---|"]
+             "non-finite resets | stairs-up level (rise) |", "|---|---|---|---|---|---|---|---|"]
     for seed, h in sorted(health.items()):
         if h is None:
-            lines.append(f"| {seed} | no metrics.csv | | | | | |")
+            lines.append(f"| {seed} | no metrics.csv | | | | | | |")
             continue
+        level = (f"{h['stairs_up_level']:.2f} ({h['stairs_up_rise_cm']:.1f} cm)"
+                 if math.isfinite(h.get("stairs_up_level", float("nan"))) else "–")
         lines.append(f"| {seed} | {h['iteration']:,} | {h['frames']:,} | {h['wall_h']:.2f} "
-                     f"| {h['skipped_steps']:.0f} | {h['guard_stops']:.0f} | {h['nonfinite_resets']:.0f} |")
+                     f"| {h['skipped_steps']:.0f} | {h['guard_stops']:.0f} | {h['nonfinite_resets']:.0f} | {level} |")
     return "\n".join([*lines, ""])
 
 

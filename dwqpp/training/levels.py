@@ -13,7 +13,9 @@ import argparse
 from collections import Counter
 from pathlib import Path
 
-from dwqpp.envs.terrain import tile_params
+from torch import Tensor
+
+from dwqpp.envs.terrain import TerrainCfg, tile_params
 from dwqpp.envs.terrain_curriculum import levels_by_kind
 from dwqpp.training.checkpoint import CheckpointError, read_state, resolve_checkpoint
 from dwqpp.training.config_io import config_from_dict
@@ -26,12 +28,27 @@ def _difficulty(difficulties: tuple[float, ...], level: float) -> float:
     return difficulties[lo] + (difficulties[hi] - difficulties[lo]) * (level - lo)
 
 
+def _levels(state: dict) -> tuple[TerrainCfg, Tensor, Tensor]:
+    """The checkpoint's terrain config, each robot's level [N] and column [N] (robot n is on column n mod C)."""
+    cfg = config_from_dict(state["config"]).env.terrain
+    levels = state["terrain_levels"].long()                                       # [N]
+    return cfg, levels, levels.new_tensor(range(levels.numel())) % cfg.num_cols
+
+
+def stairs_up_level(state: dict) -> dict[str, float]:
+    """The stairs-up robots' mean level in a checkpoint's state and the rise there [cm] (nan without stairs up)."""
+    cfg, levels, cols = _levels(state)
+    mean = levels_by_kind(levels, cols, cfg.columns).get("stairs_up", float("nan"))
+    if mean != mean:
+        return {"stairs_up_level": mean, "stairs_up_rise_cm": mean}
+    rise = tile_params(cfg, "stairs_up", _difficulty(cfg.difficulties, mean)).step_rise
+    return {"stairs_up_level": mean, "stairs_up_rise_cm": 100.0 * rise}
+
+
 def level_report(path: Path) -> list[str]:
     """The lines printed for one checkpoint (see the module docstring)."""
     state = read_state(path)
-    cfg = config_from_dict(state["config"]).env.terrain
-    levels = state["terrain_levels"].long()                                       # [N]
-    cols = levels.new_tensor(range(levels.numel())) % cfg.num_cols                # the task's column of robot n
+    cfg, levels, cols = _levels(state)
     means = levels_by_kind(levels, cols, cfg.columns)
     kind_of = [cfg.columns[c] for c in cols.tolist()]
     lines = [f"{path}: iteration {state['iteration']}, {levels.numel()} robots, {len(cfg.difficulties)} levels",
