@@ -27,6 +27,7 @@ from dwqpp.evaluation.report import plot_success_vs_rise
 from dwqpp.evaluation.seeds import run_health
 from dwqpp.training.checkpoint import CheckpointError, read_state
 from dwqpp.training.curve import plot_learning_curve
+from dwqpp.training.levels import stairs_up_level
 
 
 def check(a: argparse.Namespace) -> tuple[dict, dict[str, dict]]:
@@ -88,9 +89,12 @@ def main(argv: list[str] | None = None) -> None:
         for f in ("seeds.md", "seeds.json", "seeds.png"):
             if (a.seeds_dir / f).exists():
                 shutil.copy2(a.seeds_dir / f, dest / "eval" / "seeds" / f)
+    health = run_health(dest / "metrics.csv")
+    if health is not None:                                   # where the curriculum left the stairs-up robots
+        health |= stairs_up_level(state)
     policy = "blind DreamWaQ" if state["config"]["blind"] else "DreamWaQ++"
     card = model_card(a.name, policy=f"{policy} on the Go1", command=a.command, config=state["config"], state=state,
-                      health=run_health(dest / "metrics.csv"), by_physics=by_physics, seeds=seeds, pair=a.pair)
+                      health=health, by_physics=by_physics, seeds=seeds, pair=a.pair)
     (dest / "README.md").write_text(card)
     size = sum(f.stat().st_size for f in dest.rglob("*") if f.is_file()) / 2**20
     print(f"released {a.run} as {dest} ({size:.1f} MB): checkpoint.pt, metrics.csv, learning_curve.png, eval/, "

@@ -9,6 +9,8 @@ writes it.
 
 from __future__ import annotations
 
+import math
+
 
 def _sweep(results: dict) -> dict[tuple[float, str], float]:
     """(rise [m], run) -> success [%] of the one checkpoint in ``results``' stair sweep."""
@@ -86,11 +88,15 @@ def model_card(name: str, *, policy: str, command: str, config: dict, state: dic
         lines += ["## Run health", "",
                   f"{health['skipped_steps']:.0f} minibatch steps skipped on a non-finite loss, "
                   f"{health['guard_stops']:.0f} updates stopped by the trust-region guard, "
-                  f"{health['nonfinite_resets']:.0f} robots reset for non-finite physics.", ""]
+                  f"{health['nonfinite_resets']:.0f} robots reset for non-finite physics."
+                  + (f" At the end the terrain curriculum held the stairs-up robots at mean level "
+                     f"{health['stairs_up_level']:.2f}, a rise of {health['stairs_up_rise_cm']:.1f} cm."
+                     if math.isfinite(health.get("stairs_up_level", float("nan"))) else ""), ""]
     lines += ["## Evaluation", "",
               f"The protocol (`eval/report.md`), {first['robots']} robots per scenario, evaluation seed "
               f"{first['seed']}, physics: {', '.join(by_physics)} (randomized: the training's ranges; nominal: the "
-              "model's own values).", ""]
+              "model's own values)." + (" Weights: " + "; ".join(first["weights"].values()) + "."
+                                        if first.get("weights") else ""), ""]
     titles = {"stair_sweep": "Stair sweep: success [%]", "locomotion": "Locomotion",
               "ablation": "Policy-performance table (stairs-easy, stairs-hard, discrete)"}
     for set_name in first["sets"]:

@@ -41,10 +41,12 @@ def test_seed_standing_and_card() -> None:
                                                      {"name": "stairs", "until": 20, "flags": ("--ppo.lr", "3e-4")})}
     card = model_card("x", policy="DreamWaQ++ on the Go1", command="python r.py", config=config,
                       state={"iteration": 20, "frames": 2048, "wall_s": 5400.0},
-                      health={"skipped_steps": 0.0, "guard_stops": 2.0, "nonfinite_resets": 1.0},
+                      health={"skipped_steps": 0.0, "guard_stops": 2.0, "nonfinite_resets": 1.0,
+                              "stairs_up_level": 1.5, "stairs_up_rise_cm": 8.67},
                       by_physics={"nominal": NOMINAL}, seeds=tables, pair="y")
     assert "Trained with `python r.py`: 20 iterations, 2,048 frames, 1.50 h" in card and "`checkpoints/y/`" in card
     assert "| walk | 10 | `(the preset)` |" in card and "| stairs | 20 | `--ppo.lr 3e-4` |" in card
     assert ("0 minibatch steps skipped on a non-finite loss, 2 updates stopped by the trust-region guard, 1 robots "
             "reset") in card
+    assert "held the stairs-up robots at mean level 1.50, a rise of 8.7 cm." in card
     assert "| flat | nominal | 100.0 | 0.0 | 0.100 |" in card and "| 10 cm | 75.0 | 25.0 |" in card
