@@ -88,7 +88,9 @@ def main() -> None:
                                   latent_dir=out if a.latent else None,
                                   video_dir=out / "videos" if a.videos else None, video_robots=a.video_robots)
         videos[ph] = _video_links(by_physics[ph], out, a.out_dir)
-    write_outputs(by_physics, a.out_dir, command, extra=videos)
+        write_outputs({ph: by_physics[ph]}, a.out_dir, command, subfolders=len(physics) > 1, extra=videos)  # kept now
+    if len(physics) > 1:                                            # then the labelled report and JSON of both
+        write_outputs(by_physics, a.out_dir, command, extra=videos)
     print(f"wrote {a.out_dir / 'results.json'} and {a.out_dir / 'report.md'}"
           + (f" (both physics; each alone in {', '.join(str(a.out_dir / p) for p in physics)})"
              if len(physics) > 1 else ""))

@@ -10,8 +10,10 @@ physics, labelled), and writes ``README.md``, the model card (``dwqpp/evaluation
 schedule's phases, iterations, frames and wall time, the run's health, the stair sweep, locomotion and
 policy-performance tables, and, with ``--seeds-dir``, this seed beside the mean, min and max of all its seeds (whose
 ``seeds.md``, with its table against the release bar, is copied to ``eval/seeds/``).
-Everything is checked before anything is written: a run that has not reached its ``--iterations``, an evaluation of
-another iteration, and an existing release (without ``--force``) are refused.
+Everything is checked before anything is written, and the release is built in a hidden sibling folder that replaces
+``--to/--name`` only when complete: a run short of its schedule's last iteration, an evaluation of another iteration
+or not written by ``recipes/seeds.py``, a destination overlapping the run, and an existing release (without
+``--force``) are refused.
 """
 
 from __future__ import annotations
@@ -46,12 +48,18 @@ def check(a: argparse.Namespace) -> tuple[dict, dict[str, dict]]:
         raise SystemExit(f"{a.run} stands at iteration {state['iteration']} of {final}; finish it, or release it as "
                          "it is with --unfinished")
     top = json.loads((a.run / "eval" / "results.json").read_text())
-    if top.get("iteration") != int(state["iteration"]):
-        raise SystemExit(f"{a.run / 'eval'} evaluated iteration {top.get('iteration')}, the checkpoint is at "
+    if "iteration" not in top or "physics" not in top:
+        raise SystemExit(f"{a.run / 'eval' / 'results.json'} was not written by recipes/seeds.py (no iteration and "
+                         "physics entries): evaluate the run with recipes/seeds.py")
+    if top["iteration"] != int(state["iteration"]):
+        raise SystemExit(f"{a.run / 'eval'} evaluated iteration {top['iteration']}, the checkpoint is at "
                          f"{state['iteration']}: evaluate it again (recipes/seeds.py does it when rerun)")
     if a.seeds_dir is not None and not (a.seeds_dir / "seeds.json").exists():
         raise SystemExit(f"--seeds-dir: {a.seeds_dir / 'seeds.json'} does not exist; run recipes/seeds.py for it")
     dest = a.to / a.name
+    run, out = a.run.resolve(), dest.resolve()
+    if run == out or run in out.parents or out in run.parents:
+        raise SystemExit(f"--to/--name gives {dest}, which overlaps the run {a.run}; release it into another folder")
     if dest.exists() and any(dest.iterdir()) and not a.force:
         raise SystemExit(f"{dest} exists and is not empty; pass --force to replace it")
     return state, top["physics"]
@@ -69,7 +77,8 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--force", action="store_true", help="replace an existing release of this name")
     a = p.parse_args(sys.argv[1:] if argv is None else argv)
     state, by_physics = check(a)
-    dest = a.to / a.name
+    final = a.to / a.name
+    dest = final.with_name(f".{final.name}.partial")           # built aside, moved in place when complete
     if dest.exists():
         shutil.rmtree(dest)
     dest.mkdir(parents=True)
@@ -91,13 +100,19 @@ def main(argv: list[str] | None = None) -> None:
                 shutil.copy2(a.seeds_dir / f, dest / "eval" / "seeds" / f)
     health = run_health(dest / "metrics.csv")
     if health is not None:                                   # where the curriculum left the stairs-up robots
-        health |= stairs_up_level(state)
+        try:
+            health |= stairs_up_level(state)
+        except ValueError as e:                              # Ray collection: the levels are not the curriculum's
+            print(f"no stairs-up level on the card: {e}")
     policy = "blind DreamWaQ" if state["config"]["blind"] else "DreamWaQ++"
     card = model_card(a.name, policy=f"{policy} on the Go1", command=a.command, config=state["config"], state=state,
                       health=health, by_physics=by_physics, seeds=seeds, pair=a.pair)
     (dest / "README.md").write_text(card)
-    size = sum(f.stat().st_size for f in dest.rglob("*") if f.is_file()) / 2**20
-    print(f"released {a.run} as {dest} ({size:.1f} MB): checkpoint.pt, metrics.csv, learning_curve.png, eval/, "
+    if final.exists():
+        shutil.rmtree(final)
+    dest.rename(final)
+    size = sum(f.stat().st_size for f in final.rglob("*") if f.is_file()) / 2**20
+    print(f"released {a.run} as {final} ({size:.1f} MB): checkpoint.pt, metrics.csv, learning_curve.png, eval/, "
           "README.md (the model card; add what the figures do not say)")
 
 

@@ -186,7 +186,10 @@ def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: 
     health = {s: run_health(out_dir / f"seed{s}" / "metrics.csv") for s in evaluated}
     for s, h in health.items():                              # where the curriculum left the stairs-up robots
         if h is not None:
-            h |= stairs_up_level(read_state(out_dir / f"seed{s}" / "checkpoint.pt"))
+            try:
+                h |= stairs_up_level(read_state(out_dir / f"seed{s}" / "checkpoint.pt"))
+            except (CheckpointError, ValueError, KeyError) as e:  # unreadable, or Ray collection: no level column
+                print(f"seed {s}: no stairs-up level in the table ({e})")
     write_json({"seeds": sorted(evaluated), "tables": tables, "runs": health}, out_dir / "seeds.json")
     md = seeds_markdown(tables, f"{out_dir.name}: {len(evaluated)} seeds", command) + "\n" + health_markdown(health)
     base_tables = None

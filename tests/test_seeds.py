@@ -140,9 +140,42 @@ def test_release_of_a_seed(seeds_run: Path, tmp_path: Path) -> None:
     card = (dest / "README.md").read_text()
     assert card.startswith("# `checkpoints/smoke/`: DreamWaQ++ on the Go1") and "`python x.py`" in card
     assert "`checkpoints/other/`" in card and "## Run health" in card and "This run is seed 0." in card
-    assert "| stairs_rise0.10_run0.3 | nominal |" in card                       # stairs_10: a scenario, not a sweep
+    assert "### stairs_10\n" in card and "| stairs_rise0.10_run0.3 | nominal |" in card   # a set, not a sweep
     assert "## Against the release bar" in (dest / "eval" / "seeds" / "seeds.md").read_text()
     with pytest.raises(SystemExit, match="exists and is not empty; pass --force"):
         release(args)
     release([*args, "--force"])
     assert "Among its seeds" not in (dest / "README.md").read_text()
+    with pytest.raises(SystemExit, match="overlaps the run"):
+        release([str(seeds_run / "seed0"), "--name", "seed0", "--to", str(seeds_run), "--command", "c", "--force"])
+    assert (seeds_run / "seed0" / "checkpoint.pt").exists()
+
+
+def test_release_refusals_and_an_older_evaluation(seeds_run: Path, tmp_path: Path) -> None:
+    """An eval/ of an older recipes/seeds.py (no top-level report, robots or seed) is completed; a stale evaluation,
+    one not written by recipes/seeds.py and an unfinished run are refused before anything is written."""
+    import shutil
+
+    import torch
+
+    run = tmp_path / "run"
+    shutil.copytree(seeds_run / "seed0", run)
+    top = json.loads((run / "eval" / "results.json").read_text())
+    (run / "eval" / "results.json").write_text(json.dumps({"iteration": top["iteration"], "physics": top["physics"]}))
+    (run / "eval" / "report.md").unlink()
+    release = load_recipe("release").main
+    args = [str(run), "--name", "old", "--to", str(tmp_path / "out"), "--command", "c"]
+    release(args)
+    assert "# dwqpp evaluation report: nominal physics" in (tmp_path / "out" / "old" / "eval" / "report.md").read_text()
+    (run / "eval" / "results.json").write_text(json.dumps({"iteration": 0, "physics": top["physics"]}))
+    with pytest.raises(SystemExit, match="evaluated iteration 0, the checkpoint is at 1"):
+        release([*args[:2], "new", *args[3:]])
+    (run / "eval" / "results.json").write_text(json.dumps({"robots": 2, "physics": top["physics"]}))
+    with pytest.raises(SystemExit, match=r"was not written by recipes/seeds\.py"):
+        release([*args[:2], "new", *args[3:]])
+    state = torch.load(run / "checkpoint.pt", weights_only=True)
+    state["config"]["iterations"] = 5
+    torch.save(state, run / "checkpoint.pt")
+    with pytest.raises(SystemExit, match="stands at iteration 1 of 5; finish it, or release it as it is with --unf"):
+        release([*args[:2], "new", *args[3:]])
+    assert not (tmp_path / "out" / "new").exists()

@@ -20,7 +20,7 @@ from dwqpp.envs.physics import QuadrupedPhysics
 from dwqpp.envs.randomization import sample_physics
 from dwqpp.envs.reward_terms import RewardInputs, RewardTerms
 from dwqpp.envs.rotations import quat_from_euler
-from dwqpp.envs.terrain_curriculum import update_levels
+from dwqpp.envs.terrain_curriculum import assign_columns, update_levels
 
 
 class LocomotionTask:
@@ -52,7 +52,7 @@ class LocomotionTask:
         self.push = z(N, 3)
         self.push_age = z(N, dtype=torch.long)
         self.levels = torch.randint(0, cfg.max_init_level + 1, (N,), generator=g).to(dev)
-        self.cols = torch.arange(N, device=dev) % physics.terrain.tile_origins.shape[1]
+        self.cols = assign_columns(N, physics.terrain.tile_origins.shape[1], dev)           # [N]
         self.start_xy = z(N, 2)
         self.prev_foot = z(N, 4, 3)
         self.air_time = z(N, 4)                                    # [s] since each foot left the ground

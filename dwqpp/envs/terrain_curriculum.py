@@ -51,10 +51,11 @@ def initial_levels(num_envs: int, max_init_level: int, num_levels: int, *, gener
 
 
 def assign_columns(num_envs: int, num_cols: int, device: torch.device | str = "cpu") -> Tensor:
-    """Column of each robot, spread evenly: col_n = floor(n · num_cols / N) (legged_gym). Returns [N] int64."""
+    """Column of each robot, dealt round-robin: col_n = n mod num_cols (the env's rule; legged_gym uses
+    floor(n · num_cols / N), the same counts per column). Returns [N] int64."""
     if num_envs < 1 or num_cols < 1:
         raise ValueError(f"num_envs and num_cols must be >= 1, got {num_envs}, {num_cols}")
-    return torch.div(torch.arange(num_envs, device=device) * num_cols, num_envs, rounding_mode="floor")
+    return torch.arange(num_envs, device=device) % num_cols
 
 
 def spawn_origins(tile_origins: Tensor, levels: Tensor, cols: Tensor) -> Tensor:

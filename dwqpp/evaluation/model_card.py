@@ -77,8 +77,8 @@ def model_card(name: str, *, policy: str, command: str, config: dict, state: dic
              "| `metrics.csv` | one row per iteration of the run |",
              "| `learning_curve.png` | reward per step, tracking error, episode length and terrain level against wall "
              "time |",
-             "| `eval/` | the protocol's `results.json` and `report.md`, both physics labelled, each also alone in "
-             "`eval/<physics>/` with its `stair_success.png` |", ""]
+             f"| `eval/` | the protocol's `results.json` and `report.md` ({' and '.join(by_physics)} physics, "
+             "labelled), each physics also alone in `eval/<physics>/` with its `stair_success.png` |", ""]
     schedule = config.get("schedule") or ()
     if schedule:
         lines += ["## Training schedule", "", "| phase | until iteration | flags |", "|---|---|---|"]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 from pathlib import Path
 
 import matplotlib
@@ -94,6 +95,7 @@ STAIR_BAR = {0.10: 90.0, 0.15: 80.0, 0.20: 50.0}
 LOCOMOTION_BAR = {"fall_rate": ("falls < 5 %", 5.0, "{:.1f}"),                   # key: (label, limit, format)
                   "track_err_mean": ("tracking < 0.15 m/s", 0.15, "{:.3f}")}
 LEAD_BAR = {0.15: 20.0, 0.20: 20.0}
+SWEEP_SCENARIO = re.compile(r"stairs_rise([\d.]+)_run([\d.]+)")   # the stair sweep's flights, nothing derived from them
 
 
 def bar_markdown(tables: dict[str, dict], baseline: dict[str, dict] | None = None) -> str:
@@ -102,8 +104,8 @@ def bar_markdown(tables: dict[str, dict], baseline: dict[str, dict] | None = Non
     rows = []
     for physics, table in tables.items():
         for scenario, metrics in table.items():
-            if "_rise" in scenario and (c := metrics.get("success_rate")) is not None:
-                rise = round(float(scenario.split("_rise")[1].split("_run")[0]), 2)
+            if (m := SWEEP_SCENARIO.fullmatch(scenario)) and (c := metrics.get("success_rate")) is not None:
+                rise = round(float(m.group(1)), 2)
                 if rise in STAIR_BAR:
                     rows.append((f"success >= {STAIR_BAR[rise]:.0f} %", physics, scenario, f"{c['mean']:.1f}",
                                  c["mean"] >= STAIR_BAR[rise]))
@@ -118,7 +120,10 @@ def bar_markdown(tables: dict[str, dict], baseline: dict[str, dict] | None = Non
                         rows.append((label, physics, scenario, fmt.format(c["mean"]), c["mean"] < limit))
     if not rows:
         return ""
-    lines = ["## Against the release bar", "", f"{sum(r[4] for r in rows)} of {len(rows)} figures meet it.", "",
+    seeds = sorted({s for t in tables.values() for m in t.values() for c in m.values() for s in c["seeds"]})
+    lines = [f"## Against the release bar ({len(seeds)} seeds; the bar asks for 3)", "",
+             "The bar of a DreamWaQ++ release (docs/training.md); for a baseline it says where the baseline stands. "
+             f"{sum(r[4] for r in rows)} of {len(rows)} figures meet it.", "",
              "| bar | physics | scenario | mean over the seeds | met |", "|---|---|---|---|---|"]
     lines += [f"| {bar} | {ph} | {sc} | {v} | {'yes' if met else '**no**'} |" for bar, ph, sc, v, met in rows]
     return "\n".join([*lines, ""])

@@ -16,7 +16,7 @@ from pathlib import Path
 from torch import Tensor
 
 from dwqpp.envs.terrain import TerrainCfg, tile_params
-from dwqpp.envs.terrain_curriculum import levels_by_kind
+from dwqpp.envs.terrain_curriculum import assign_columns, levels_by_kind
 from dwqpp.training.checkpoint import CheckpointError, read_state, resolve_checkpoint
 from dwqpp.training.config_io import config_from_dict
 
@@ -29,10 +29,17 @@ def _difficulty(difficulties: tuple[float, ...], level: float) -> float:
 
 
 def _levels(state: dict) -> tuple[TerrainCfg, Tensor, Tensor]:
-    """The checkpoint's terrain config, each robot's level [N] and column [N] (robot n is on column n mod C)."""
-    cfg = config_from_dict(state["config"]).env.terrain
+    """The checkpoint's terrain config, each robot's level [N] and column [N] (the env's ``assign_columns``).
+
+    A run with Ray collection saves the levels of the learner's own env, which never steps: they are the initial
+    draws, so they are refused here.
+    """
+    full = config_from_dict(state["config"])
+    if full.collector != "local":
+        raise ValueError(f"the checkpoint's run collected with --collector {full.collector}: its terrain levels are "
+                         "the learner env's initial draws, not the workers' curriculum")
     levels = state["terrain_levels"].long()                                       # [N]
-    return cfg, levels, levels.new_tensor(range(levels.numel())) % cfg.num_cols
+    return full.env.terrain, levels, assign_columns(levels.numel(), full.env.terrain.num_cols)
 
 
 def stairs_up_level(state: dict) -> dict[str, float]:
@@ -71,7 +78,7 @@ def main(argv: list[str] | None = None) -> None:
     for c in a.checkpoints:
         try:
             print("\n".join(level_report(resolve_checkpoint(c))))
-        except CheckpointError as e:
+        except (CheckpointError, ValueError) as e:
             raise SystemExit(str(e)) from None
 
 

@@ -15,6 +15,7 @@ import torch
 from torchrl.envs import Compose, TransformedEnv
 
 from dwqpp.envs.quadruped import QuadrupedEnv
+from dwqpp.envs.terrain_curriculum import levels_by_kind
 from dwqpp.objectives.dreamwaqpp_loss import DreamWaQppLoss
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
 from dwqpp.training.averaging import WeightAverage
@@ -58,6 +59,15 @@ class TrainerState:
             if isinstance(g, torch.Generator):
                 gens[f"transform{i}"] = g
         return gens
+
+    def level_metrics(self) -> dict[str, float]:
+        """``level_<kind>``: each tile kind's mean curriculum level now (for ``metrics.csv``; none with Ray
+        collection, whose curriculum runs in the workers' envs)."""
+        if self.cfg.collector != "local":
+            return {}
+        task = self.base_env.task
+        by_kind = levels_by_kind(task.levels, task.cols, self.cfg.env.terrain.columns)
+        return {f"level_{k}": v for k, v in by_kind.items()}
 
     def state_dict(self) -> dict:
         """The run's state as plain data (tensors, numbers, the config as a dict): a checkpoint's content."""

@@ -28,7 +28,6 @@ from tqdm import tqdm
 
 from dwqpp import keys
 from dwqpp.envs import layout
-from dwqpp.envs.terrain_curriculum import levels_by_kind
 from dwqpp.objectives.dreamwaqpp_loss import sum_losses
 from dwqpp.objectives.fused_loss import FusedDreamWaQppLoss, native_bf16
 from dwqpp.objectives.reward_curriculum import RewardCurriculum
@@ -213,9 +212,7 @@ class Trainer(TrainerState):
         self.optim.zero_grad(set_to_none=True)
         means = {k: v / max(count, 1) for k, v in sums.items()}
         terms = {f"rew_{k}": v for k, v in self.base_env.pop_reward_terms().items()}   # local collector's env only
-        if self.cfg.collector == "local":                                 # each tile kind's mean curriculum level
-            by_kind = levels_by_kind(self.base_env.task.levels, self.base_env.task.cols, self.cfg.env.terrain.columns)
-            terms |= {f"level_{k}": v for k, v in by_kind.items()}
+        terms |= self.level_metrics()                                     # each tile kind's mean curriculum level
         sched = self.loss.end_of_iteration(recon_p=means.get("recon_p"), recon_e=means.get("recon_e"),
                                            returns=stats.pop("_returns"))
         self.base_env.set_reward_weights(self.curriculum.step())

@@ -48,7 +48,7 @@ def test_update_levels_stays_in_range_and_moves_by_at_most_one(n: int, num_level
 
 def test_columns_spawn_and_initial_levels() -> None:
     cols = assign_columns(10, 4)
-    assert cols.tolist() == [0, 0, 0, 1, 1, 2, 2, 2, 3, 3]
+    assert cols.tolist() == [0, 1, 2, 3, 0, 1, 2, 3, 0, 1]                       # the env's round-robin rule
     counts = torch.bincount(assign_columns(1000, 16), minlength=16)
     assert counts.max() - counts.min() <= 1
     init = initial_levels(500, 4, 10, generator=torch.Generator().manual_seed(0))
