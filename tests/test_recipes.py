@@ -172,6 +172,18 @@ def test_evaluate_writes_report(tiny_checkpoint: Path, tmp_path: Path) -> None:
     assert res.returncode != 0 and "holds no weight average" in res.stderr and not (tmp_path / "no").exists()
 
 
+def test_evaluate_writes_both_physics_labelled(tiny_checkpoint: Path, tmp_path: Path) -> None:
+    """The default --physics both: each physics alone in its folder (with the sweep's plot), and both labelled."""
+    res = run("evaluate.py", str(tiny_checkpoint), "--sets", "stairs_10", "--robots", "2", "--out-dir", str(tmp_path))
+    assert res.returncode == 0, res.stderr[-3000:]
+    for ph in ("nominal", "randomized"):
+        assert json.loads((tmp_path / ph / "results.json").read_text())["physics"] == ph
+    top = json.loads((tmp_path / "results.json").read_text())
+    assert sorted(top["physics"]) == ["nominal", "randomized"] and top["robots"] == 2
+    report = (tmp_path / "report.md").read_text()
+    assert "evaluation report: randomized physics" in report and "evaluation report: nominal physics" in report
+
+
 def test_evaluate_runs_a_scenario_shared_by_two_sets_once(tiny_checkpoint: Path, tmp_path: Path) -> None:
     res = run("evaluate.py", str(tiny_checkpoint), "--sets", "stairs_10", "stairs_10_15", "--robots", "2",
               "--physics", "randomized", "--out-dir", str(tmp_path))
