@@ -11,15 +11,14 @@ from __future__ import annotations
 
 import math
 
+from dwqpp.evaluation.scenarios import flight_of
 
-def _sweep(results: dict) -> dict[tuple[float, str], float]:
-    """(rise [m], run) -> success [%] of the one checkpoint in ``results``' stair sweep."""
+
+def _sweep(results: dict) -> dict[tuple[float, float], float]:
+    """(rise, run) [m] -> success [%] of the one checkpoint in ``results``' stair sweep."""
     (scores,) = results["checkpoints"].values()
-    out = {}
-    for sc in results["sets"].get("stair_sweep", []):
-        rise, run = sc.split("_rise")[1].split("_run")
-        out[(float(rise), run)] = 100.0 * scores[sc]["success_rate"]
-    return out
+    flights = {sc: flight_of(sc) for sc in results["sets"].get("stair_sweep", [])}
+    return {f: 100.0 * scores[sc]["success_rate"] for sc, f in flights.items() if f is not None}
 
 
 def stair_sweep_table(by_physics: dict[str, dict]) -> list[str]:
@@ -29,7 +28,7 @@ def stair_sweep_table(by_physics: dict[str, dict]) -> list[str]:
     if not cols:
         return []
     rises = sorted({rise for sw in sweeps.values() for rise, _ in sw})
-    lines = ["| rise | " + " | ".join(f"{ph}, run {run} m" for ph, run in cols) + " |", "|---|" + "---|" * len(cols)]
+    lines = ["| rise | " + " | ".join(f"{ph}, run {run:g} m" for ph, run in cols) + " |", "|---|" + "---|" * len(cols)]
     for rise in rises:
         cells = [f"{sweeps[ph][(rise, run)]:.1f}" if (rise, run) in sweeps[ph] else "–" for ph, run in cols]
         lines.append(f"| {100 * rise:.0f} cm | " + " | ".join(cells) + " |")

@@ -10,6 +10,8 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+from dwqpp.evaluation.scenarios import flight_of
+
 
 def write_json(results: dict, path: Path) -> None:
     path.write_text(json.dumps(results, indent=2))
@@ -85,13 +87,13 @@ def plot_success_vs_rise(results: dict, sweep: str, path: Path) -> None:
     """Success rate against step rise, one line per checkpoint and stair run (paper: success-rate figure)."""
     fig, ax = plt.subplots(figsize=(6, 4))
     for n, res in results["checkpoints"].items():
-        by_run: dict[str, list[tuple[float, float]]] = {}
+        by_run: dict[float, list[tuple[float, float]]] = {}
         for s in results["sets"][sweep]:
-            rise, run = s.split("_rise")[1].split("_run")
-            by_run.setdefault(run, []).append((float(rise), 100 * res[s]["success_rate"]))
+            if (flight := flight_of(s)) is not None:
+                by_run.setdefault(flight[1], []).append((flight[0], 100 * res[s]["success_rate"]))
         for run, pts in by_run.items():
             pts.sort()
-            ax.plot([p[0] * 100 for p in pts], [p[1] for p in pts], marker="o", label=f"{n} (run {run} m)")
+            ax.plot([p[0] * 100 for p in pts], [p[1] for p in pts], marker="o", label=f"{n} (run {run:g} m)")
     ax.set_xlabel("step rise [cm]")
     ax.set_ylabel("success [%]")
     ax.set_ylim(-5, 105)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 
 from dwqpp.envs.terrain_tiles import TileParams
@@ -48,6 +49,16 @@ def linear_stairs(rise: float, run: float = 0.3, *, vx: float = 0.6, seconds: fl
     last_edge = tile.start_offset + (steps - 1) * run
     return Scenario(name=f"stairs_rise{rise:.2f}_run{run:.1f}", tile=tile, vx=vx, seconds=seconds,
                     goal_x=last_edge + min(0.15, run / 2), goal_seconds=10.0)
+
+
+FLIGHT_NAME = re.compile(r"stairs_rise([\d.]+)_run([\d.]+)")            # the names linear_stairs gives
+
+
+def flight_of(name: str) -> tuple[float, float] | None:
+    """(rise, run) [m] of a scenario named by :func:`linear_stairs`; None for any other name, including the ones
+    derived from a flight (``est_rise0.10``, ``stairs_rise0.10_run0.3_white_noise``)."""
+    m = FLIGHT_NAME.fullmatch(name)
+    return (float(m[1]), float(m[2])) if m else None
 
 
 def stairs_easy() -> Scenario:

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import csv
 import math
-import re
 from pathlib import Path
 
 import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
+
+from dwqpp.evaluation.scenarios import flight_of
 
 # (results.json summary field, label, scale to the table's unit)
 METRICS = (("success_rate", "success [%]", 100.0), ("fall_rate", "falls [%]", 100.0),
@@ -95,7 +96,6 @@ STAIR_BAR = {0.10: 90.0, 0.15: 80.0, 0.20: 50.0}
 LOCOMOTION_BAR = {"fall_rate": ("falls < 5 %", 5.0, "{:.1f}"),                   # key: (label, limit, format)
                   "track_err_mean": ("tracking < 0.15 m/s", 0.15, "{:.3f}")}
 LEAD_BAR = {0.15: 20.0, 0.20: 20.0}
-SWEEP_SCENARIO = re.compile(r"stairs_rise([\d.]+)_run([\d.]+)")   # the stair sweep's flights, nothing derived from them
 
 
 def bar_markdown(tables: dict[str, dict], baseline: dict[str, dict] | None = None) -> str:
@@ -104,8 +104,8 @@ def bar_markdown(tables: dict[str, dict], baseline: dict[str, dict] | None = Non
     rows = []
     for physics, table in tables.items():
         for scenario, metrics in table.items():
-            if (m := SWEEP_SCENARIO.fullmatch(scenario)) and (c := metrics.get("success_rate")) is not None:
-                rise = round(float(m.group(1)), 2)
+            if (flight := flight_of(scenario)) and (c := metrics.get("success_rate")) is not None:
+                rise = round(flight[0], 2)
                 if rise in STAIR_BAR:
                     rows.append((f"success >= {STAIR_BAR[rise]:.0f} %", physics, scenario, f"{c['mean']:.1f}",
                                  c["mean"] >= STAIR_BAR[rise]))
