@@ -31,7 +31,7 @@ headless_gl()                                     # --videos renders offscreen: 
 import torch  # noqa: E402
 
 from dwqpp.evaluation.protocol import SETS, evaluate  # noqa: E402
-from dwqpp.evaluation.report import write_outputs  # noqa: E402
+from dwqpp.evaluation.report import write_combined, write_physics  # noqa: E402
 from dwqpp.evaluation.runner import PHYSICS  # noqa: E402
 from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, read_policy  # noqa: E402
 
@@ -80,17 +80,16 @@ def main() -> None:
     a.out_dir.mkdir(parents=True, exist_ok=True)
     command = "python recipes/evaluate.py " + " ".join(sys.argv[1:])
     physics = list(PHYSICS) if a.physics == "both" else [a.physics]
-    by_physics, videos = {}, {}
+    by_physics, reports = {}, []
     for ph in physics:
         out = a.out_dir / ph if len(physics) > 1 else a.out_dir
         out.mkdir(parents=True, exist_ok=True)
         by_physics[ph] = evaluate(loaded, a.sets, robots=a.robots, seed=a.seed, physics=ph,
                                   latent_dir=out if a.latent else None,
                                   video_dir=out / "videos" if a.videos else None, video_robots=a.video_robots)
-        videos[ph] = _video_links(by_physics[ph], out, a.out_dir)
-        write_outputs({ph: by_physics[ph]}, a.out_dir, command, subfolders=len(physics) > 1, extra=videos)  # kept now
-    if len(physics) > 1:                                            # then the labelled report and JSON of both
-        write_outputs(by_physics, a.out_dir, command, extra=videos)
+        reports.append(write_physics(by_physics[ph], out, command, _video_links(by_physics[ph], out, a.out_dir)))
+    if len(physics) > 1:                          # one report and one file with both, each labelled by its physics
+        write_combined(by_physics, reports, a.out_dir)
     print(f"wrote {a.out_dir / 'results.json'} and {a.out_dir / 'report.md'}"
           + (f" (both physics; each alone in {', '.join(str(a.out_dir / p) for p in physics)})"
              if len(physics) > 1 else ""))

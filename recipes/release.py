@@ -25,7 +25,7 @@ import sys
 from pathlib import Path
 
 from dwqpp.evaluation.model_card import model_card
-from dwqpp.evaluation.report import plot_success_vs_rise
+from dwqpp.evaluation.report import plot_success_vs_rise, write_combined
 from dwqpp.evaluation.seeds import run_health
 from dwqpp.training.checkpoint import CheckpointError, read_state
 from dwqpp.training.curve import plot_learning_curve
@@ -86,12 +86,12 @@ def main(argv: list[str] | None = None) -> None:
     shutil.copy2(a.run / "metrics.csv", dest / "metrics.csv")
     plot_learning_curve(dest / "metrics.csv", dest / "learning_curve.png")
     shutil.copytree(a.run / "eval", dest / "eval")
-    reports = []
+    reports = []                                     # an older recipes/seeds.py wrote no plots and no combined files
     for ph, results in by_physics.items():
         if "stair_sweep" in results["sets"]:
             plot_success_vs_rise(results, "stair_sweep", dest / "eval" / ph / "stair_success.png")
-        reports.append((dest / "eval" / ph / "report.md").read_text())
-    (dest / "eval" / "report.md").write_text("\n\n".join(reports))
+        reports.append((dest / "eval" / ph / "report.md").read_text())        # each keeps its evaluation's command
+    write_combined(by_physics, reports, dest / "eval", meta={"iteration": int(state["iteration"])})
     seeds = json.loads((a.seeds_dir / "seeds.json").read_text())["tables"] if a.seeds_dir else None
     if a.seeds_dir is not None:                          # the seed group's tables, the release bar among them
         (dest / "eval" / "seeds").mkdir()

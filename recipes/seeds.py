@@ -167,7 +167,7 @@ def evaluate_seed(run: Path, name: str, a: argparse.Namespace, physics: list[str
     both = {}
     for ph in physics:
         both[ph] = evaluate(loaded, a.sets, robots=a.robots, seed=a.eval_seed, physics=ph) | {"iteration": iteration}
-    write_outputs(both, out, command, subfolders=True, meta={"iteration": iteration})
+    write_outputs(both, out, command, meta={"iteration": iteration})
 
 
 def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: str,

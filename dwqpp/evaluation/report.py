@@ -104,28 +104,29 @@ def plot_success_vs_rise(results: dict, sweep: str, path: Path) -> None:
     plt.close(fig)
 
 
-def write_outputs(by_physics: dict[str, dict], out: Path, command: str, *, subfolders: bool | None = None,
-                  extra: dict[str, str] | None = None, meta: dict | None = None) -> None:
-    """The evaluation's files: per physics ``results.json``, ``report.md`` and (with a stair sweep)
-    ``stair_success.png``.
+def write_physics(results: dict, where: Path, command: str, extra: str = "") -> str:
+    """One physics' ``results.json``, ``report.md`` (with ``extra`` Markdown appended, e.g. video links) and, with a
+    stair sweep, ``stair_success.png`` in ``where``; returns the report's text."""
+    where.mkdir(parents=True, exist_ok=True)
+    write_json(results, where / "results.json")
+    report = markdown(results, command) + extra
+    (where / "report.md").write_text(report)
+    if "stair_sweep" in results["sets"]:
+        plot_success_vs_rise(results, "stair_sweep", where / "stair_success.png")
+    return report
 
-    They go to ``out/<physics>/`` when ``subfolders`` (default: when there are two physics), else to ``out``. With
-    subfolders, ``out/report.md`` also holds every physics' report, each labelled, and ``out/results.json`` has
-    ``{"robots", "seed", "physics": {physics: results}}`` plus ``meta``. ``extra``: physics -> Markdown appended to
-    that physics' report (e.g. video links).
-    """
-    subfolders = len(by_physics) > 1 if subfolders is None else subfolders
-    reports = []
-    for ph, results in by_physics.items():
-        where = out / ph if subfolders else out
-        where.mkdir(parents=True, exist_ok=True)
-        write_json(results, where / "results.json")
-        reports.append(markdown(results, command) + (extra or {}).get(ph, ""))
-        (where / "report.md").write_text(reports[-1])
-        if "stair_sweep" in results["sets"]:
-            plot_success_vs_rise(results, "stair_sweep", where / "stair_success.png")
-    if subfolders:
-        (out / "report.md").write_text("\n\n".join(reports))
-        first = next(iter(by_physics.values()))
-        write_json({"robots": first["robots"], "seed": first["seed"], "physics": by_physics, **(meta or {})},
-                   out / "results.json")
+
+def write_combined(by_physics: dict[str, dict], reports: list[str], out: Path, meta: dict | None = None) -> None:
+    """``out/report.md`` holding every physics' report (each labelled by its own title) and ``out/results.json`` with
+    ``{"robots", "seed", "physics": {physics: results}}`` plus ``meta``."""
+    (out / "report.md").write_text("\n\n".join(reports))
+    first = next(iter(by_physics.values()))
+    write_json({"robots": first["robots"], "seed": first["seed"], "physics": by_physics, **(meta or {})},
+               out / "results.json")
+
+
+def write_outputs(by_physics: dict[str, dict], out: Path, command: str, meta: dict | None = None) -> None:
+    """Each physics' files in ``out/<physics>/`` (:func:`write_physics`) and the combined ones in ``out``
+    (:func:`write_combined`)."""
+    reports = [write_physics(results, out / ph, command) for ph, results in by_physics.items()]
+    write_combined(by_physics, reports, out, meta)
