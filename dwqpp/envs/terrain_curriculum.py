@@ -75,9 +75,10 @@ def levels_by_kind(levels: Tensor, cols: Tensor, columns: tuple[str, ...]) -> di
         kind -> mean level over the robots whose column has that kind, for every kind in ``columns`` (nan for a kind
         no robot is on).
     """
-    kind_of = torch.tensor([sorted(set(columns)).index(k) for k in columns], device=cols.device)[cols]  # [N]
+    kinds = sorted(set(columns))
+    kind_of = torch.tensor([kinds.index(k) for k in columns], device=cols.device)[cols]  # [N]
     out = {}
-    for i, kind in enumerate(sorted(set(columns))):
+    for i, kind in enumerate(kinds):
         mask = kind_of == i
         out[kind] = float(levels[mask].float().mean()) if bool(mask.any()) else float("nan")
     return out

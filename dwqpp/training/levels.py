@@ -10,6 +10,7 @@ levels trains on low steps whatever the grid's top level is.
 from __future__ import annotations
 
 import argparse
+import math
 from collections import Counter
 from pathlib import Path
 
@@ -46,7 +47,7 @@ def stairs_up_level(state: dict) -> dict[str, float]:
     """The stairs-up robots' mean level in a checkpoint's state and the rise there [cm] (nan without stairs up)."""
     cfg, levels, cols = _levels(state)
     mean = levels_by_kind(levels, cols, cfg.columns).get("stairs_up", float("nan"))
-    if mean != mean:
+    if math.isnan(mean):
         return {"stairs_up_level": mean, "stairs_up_rise_cm": mean}
     rise = tile_params(cfg, "stairs_up", _difficulty(cfg.difficulties, mean)).step_rise
     return {"stairs_up_level": mean, "stairs_up_rise_cm": 100.0 * rise}
