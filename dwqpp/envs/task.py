@@ -127,6 +127,15 @@ class LocomotionTask:
         self.physics.sim.reset(ids, qpos, qvel)
         self._refresh_boxes(ids, qpos[:, :2])
 
+    def pin_tiles(self, levels: Tensor, cols: Tensor) -> None:
+        """Spawn every robot's next episodes on the grid tile (levels [N], cols [N]), each from its first step (no
+        staggered start), for probes of one tile kind and level; with ``cfg.curriculum`` off the levels stay."""
+        if levels.shape != self.levels.shape or cols.shape != self.cols.shape:
+            raise ValueError(f"levels and cols must have shape {tuple(self.levels.shape)}, got "
+                             f"{tuple(levels.shape)} and {tuple(cols.shape)}")
+        self.levels[:], self.cols[:] = levels, cols
+        self.first_reset = False
+
     def _refresh_boxes(self, ids: Tensor, xy: Tensor) -> None:
         overflow = self.physics.refresh_boxes(ids, xy)
         if overflow is not None:

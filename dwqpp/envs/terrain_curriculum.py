@@ -35,11 +35,23 @@ def update_levels(
     Returns:
         [N] int64 new levels, in [0, num_levels).
     """
-    promote = distance > 0.5 * tile_size  # [N] bool
-    demote = (distance < 0.5 * command_distance) & ~promote
+    promote, demote = level_moves(distance, command_distance, tile_size)
     new = levels + promote.long() - demote.long()  # [N]
     rand = torch.randint(0, num_levels, new.shape, generator=generator, device=generator.device).to(new.device)
     return torch.where(new >= num_levels, rand, new.clamp(min=0))
+
+
+def level_moves(distance: Tensor, command_distance: Tensor, tile_size: float) -> tuple[Tensor, Tensor]:
+    """The rule's verdict on episodes: promote = dist > tile/2, demote = dist < 0.5·‖cmd_xy‖·T_ep and not promoted.
+
+    Args: as :func:`update_levels` (distance [N], command_distance [N] in m, tile_size in m).
+
+    Returns:
+        promote [N] bool, demote [N] bool (never both).
+    """
+    promote = distance > 0.5 * tile_size  # [N] bool
+    demote = (distance < 0.5 * command_distance) & ~promote
+    return promote, demote
 
 
 def initial_levels(num_envs: int, max_init_level: int, num_levels: int, *, generator: torch.Generator) -> Tensor:
