@@ -55,7 +55,8 @@ def probe_levels(cfg: TrainCfg, model_state: dict, *, kind: str, levels: list[in
     """One episode per robot on ``kind`` tiles at each level; returns one row per level (shares in [0, 1]).
 
     Row: level, difficulty parameter (rise / slope / gap at that level), promoted, demoted, fell (terminated before
-    the episode's end), mean distance [m], mean height gained [m] (highest base height above the spawn's).
+    the episode's end; a promoted robot that walks on past its tile's edge may drop off it and count here too), mean
+    distance [m], mean height gained [m] (highest base height above the spawn's).
     """
     columns = cfg.env.terrain.columns
     on_kind = [c for c, k in enumerate(columns) if k == kind]
