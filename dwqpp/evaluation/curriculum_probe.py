@@ -20,10 +20,9 @@ from pathlib import Path
 
 import torch
 
-from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.terrain import tile_params
 from dwqpp.envs.terrain_curriculum import level_moves
-from dwqpp.evaluation.runner import PHYSICS, checkpoint_policy, hold_heading
+from dwqpp.evaluation.runner import PHYSICS, checkpoint_policy, forward_command, hold_heading, protocol_randomization
 from dwqpp.training.build import make_env, quadruped
 from dwqpp.training.checkpoint import WEIGHTS, CheckpointError, read_policy
 from dwqpp.training.config import TrainCfg
@@ -37,14 +36,10 @@ def probe_cfg(cfg: TrainCfg, *, robots: int, commands: str, physics: str, second
     """The run's config with ``robots`` robots, the curriculum off, the probe's commands, physics and episode."""
     if commands not in COMMANDS:
         raise ValueError(f"commands must be one of {COMMANDS}, got {commands!r}")
-    if physics not in PHYSICS:
-        raise ValueError(f"physics must be one of {PHYSICS}, got {physics!r}")
-    env = dataclasses.replace(
-        cfg.env, num_envs=robots, curriculum=False, max_init_level=0, episode_length_s=seconds,
-        randomization=dataclasses.replace(cfg.env.randomization, push_vel=0.0, enabled=physics == "randomized"))
+    env = dataclasses.replace(cfg.env, num_envs=robots, curriculum=False, max_init_level=0, episode_length_s=seconds,
+                              randomization=protocol_randomization(cfg.env.randomization, physics))
     if commands == "straight":
-        env = dataclasses.replace(env, commands=CommandCfg(lin_vel_x=(STRAIGHT_VX, STRAIGHT_VX), lin_vel_y=(0.0, 0.0),
-                                                           yaw_rate=(0.0, 0.0), min_norm=0.0, resample_s=1e6))
+        env = dataclasses.replace(env, commands=forward_command(STRAIGHT_VX))
     return dataclasses.replace(cfg, env=env)
 
 

@@ -15,6 +15,7 @@ from dwqpp import keys
 from dwqpp.envs import layout
 from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.quadruped import QuadrupedEnv
+from dwqpp.envs.randomization import RandomizationCfg
 from dwqpp.envs.rotations import yaw_of
 from dwqpp.envs.sensors import SensorCfg
 from dwqpp.envs.terrain import TerrainCfg, single_tile_terrain
@@ -50,6 +51,18 @@ def checkpoint_policy(cfg: TrainCfg, model_state: dict) -> Policy:
     return act
 
 
+def protocol_randomization(r: RandomizationCfg, physics: str) -> RandomizationCfg:
+    """The training's randomization ``r`` under the protocol's ``physics`` (:data:`PHYSICS`): no pushes either way."""
+    if physics not in PHYSICS:
+        raise ValueError(f"physics must be one of {PHYSICS}, got {physics!r}")
+    return dataclasses.replace(r, push_vel=0.0, enabled=physics == "randomized")
+
+
+def forward_command(vx: float) -> CommandCfg:
+    """Every robot commanded (vx, 0, 0) for the whole episode (never resampled)."""
+    return CommandCfg(lin_vel_x=(vx, vx), lin_vel_y=(0.0, 0.0), yaw_rate=(0.0, 0.0), min_norm=0.0, resample_s=1e6)
+
+
 def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int,
                  physics: str = "randomized", *, start_yaw: float = 0.0,
                  start_joint_noise: float = 0.0) -> TransformedEnv:
@@ -59,16 +72,12 @@ def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int,
     The protocol's robots start on a line across the tile, facing +x, joints at the default pose; ``start_yaw``
     [rad] (heading ~ U(-s, s)) and ``start_joint_noise`` [rad] (joints + N(0, s^2)) spread the starts, as the
     sim-to-sim bridge's runs are spread (``recipes/deploy_sim.py``)."""
-    if physics not in PHYSICS:
-        raise ValueError(f"physics must be one of {PHYSICS}, got {physics!r}")
-    cmd = CommandCfg(lin_vel_x=(sc.vx, sc.vx), lin_vel_y=(0.0, 0.0), yaw_rate=(0.0, 0.0), min_norm=0.0,
-                     resample_s=1e6)
+    cmd, randomization = forward_command(sc.vx), protocol_randomization(cfg.env.randomization, physics)
     sensor = cfg.env.sensor if sc.sensor == cfg.env.sensor.kind else _swap_sensor(cfg.env.sensor, sc.sensor)
     env_cfg = dataclasses.replace(cfg.env, num_envs=num_robots, commands=cmd, curriculum=False, max_init_level=0,
                                   episode_length_s=sc.seconds + 5.0, spawn_xy=0.0, spawn_yaw=start_yaw, sensor=sensor,
                                   spawn_line=0.4 * sc.tile_size / 2, spawn_joint_noise=start_joint_noise,
-                                  randomization=dataclasses.replace(cfg.env.randomization, push_vel=0.0,
-                                                                    enabled=physics == "randomized"))
+                                  randomization=randomization)
     cfg = dataclasses.replace(cfg, env=env_cfg)
     terrain = single_tile_terrain(sc.tile, cfg=TerrainCfg(num_levels=1, num_cols=1, tile_size=sc.tile_size),
                                   rng=np.random.default_rng(seed))

@@ -31,7 +31,6 @@ def test_update_levels_hand_cases() -> None:
     assert new.tolist() == [4, 2, 3, 0, 4, 3] and new.dtype == torch.int64
 
 
-
 def test_level_moves_hand_case_matches_update_levels() -> None:
     # the same rows as above: promoted 0 and 4, demoted 1 and 3 (row 3 at level 0 too), rows 2 and 5 stay
     distance = torch.tensor([4.5, 1.0, 3.0, 0.0, 4.5, 4.0])
@@ -40,6 +39,7 @@ def test_level_moves_hand_case_matches_update_levels() -> None:
     assert promote.tolist() == [True, False, False, False, True, False]
     assert demote.tolist() == [False, True, False, True, False, False]
     assert not bool((promote & demote).any())
+
 
 def test_robots_passing_the_top_level_go_to_a_random_level() -> None:
     n = 2000
