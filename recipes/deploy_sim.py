@@ -17,9 +17,10 @@ robot's meshes moving with its bodies, the base trajectory, commanded and true f
 
 Beside each nominal stair flight it runs the project env's evaluation of the same flight (``dwqpp.evaluation``,
 nominal physics, as many robots, the same start spread), so the sim-to-sim gap is read from one run
-(``--no-env-reference`` skips it). The spread matters: the protocol's own starts (facing +x, the default pose) make
-every bridge run the same trajectory, while a slow climber's success within 10 s depends on where its gait meets
-the first riser (docs/deployment.md).
+(``--no-env-reference`` skips it). The spread (the evaluation protocol's own, ``START_YAW`` and
+``START_JOINT_NOISE`` of ``dwqpp.evaluation.runner``) matters: from one start (facing +x, the default pose) every
+bridge run is the same trajectory, while a slow climber's success within 10 s depends on where its gait meets the
+first riser (docs/deployment.md).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 from dwqpp.deploy import Runtime
 from dwqpp.deploy.bridge import COURSES, Bridge, build_model, course
 from dwqpp.evaluation.play_log import log_robot_meshes, log_robot_poses
+from dwqpp.evaluation.runner import START_JOINT_NOISE, START_YAW
 from dwqpp.evaluation.scene_view import BodyPoses
 from dwqpp.training.checkpoint import CheckpointError, read_policy
 from dwqpp.training.export import export
@@ -53,8 +55,9 @@ def main() -> None:
     p.add_argument("--runs", type=int, default=16)
     p.add_argument("--vx", type=float, default=None, help="forward command [m/s] (default: flat and slope 0.5, "
                    "stairs 0.6 as the evaluation's flight)")
-    p.add_argument("--start-yaw", type=float, default=0.15, help="start headings ~ U(-s, s) [rad]")
-    p.add_argument("--joint-noise", type=float, default=0.02, help="start joints: default pose + N(0, s^2) [rad]")
+    p.add_argument("--start-yaw", type=float, default=START_YAW, help="start headings ~ U(-s, s) [rad]")
+    p.add_argument("--joint-noise", type=float, default=START_JOINT_NOISE,
+                   help="start joints: default pose + N(0, s^2) [rad]")
     p.add_argument("--no-env-reference", action="store_true",
                    help="skip the project env's run of the nominal stair flight with the same starts")
     p.add_argument("--out-dir", type=Path, default=Path("runs/deploy_sim"))

@@ -12,8 +12,11 @@ error on 10 cm stairs), ``sensor_swap`` (spinning and non-repetitive LiDAR patte
 seed. The paper uses 1,000 robots; the default (64) finishes in minutes on 2 cores. ``--physics`` (default: both):
 ``randomized`` keeps the training's physics randomization (payload, gains, motor strength, CoM, friction 0.2-1.25;
 no pushes), ``nominal`` the model's own values; with both, each goes to its own subfolder (``nominal/``,
-``randomized/``) and the top-level ``report.md`` holds the two, labelled. ``--latent`` adds the latent
-analysis: PaCMAP embeddings of z^p, z^e, z^pe per terrain, z^p-z^e correlation heatmaps, latent modulation.
+``randomized/``) and the top-level ``report.md`` holds the two, labelled. The robots start on a line across the tile
+with headings ~ U(-0.15, 0.15) rad and joints at the default pose + N(0, 0.02^2) rad (``--start-yaw``,
+``--start-joint-noise``; 0 and 0: all heading +x in the default pose, so under nominal physics near-copies of one
+robot). ``--latent`` adds the latent analysis: PaCMAP embeddings of z^p, z^e, z^pe per terrain, z^p-z^e
+correlation heatmaps, latent modulation.
 ``--videos`` adds a clip per checkpoint and scenario (``videos/<name>_<scenario>.mp4`` under each physics' folder,
 linked from ``report.md``): the first ``--video-robots`` robots of the scenario side by side, falls included.
 """
@@ -32,7 +35,7 @@ import torch  # noqa: E402
 
 from dwqpp.evaluation.protocol import SETS, evaluate  # noqa: E402
 from dwqpp.evaluation.report import write_combined, write_physics  # noqa: E402
-from dwqpp.evaluation.runner import PHYSICS  # noqa: E402
+from dwqpp.evaluation.runner import PHYSICS, START_JOINT_NOISE, START_YAW, protocol_starts  # noqa: E402
 from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, read_policy  # noqa: E402
 
 
@@ -47,6 +50,9 @@ def main() -> None:
     p.add_argument("--out-dir", type=Path, default=Path("eval"))
     p.add_argument("--physics", choices=[*PHYSICS, "both"], default="both",
                    help="randomized: the training's physics ranges (no pushes); nominal: the model's values")
+    p.add_argument("--start-yaw", type=float, default=START_YAW, help="start headings ~ U(-s, s) [rad]")
+    p.add_argument("--start-joint-noise", type=float, default=START_JOINT_NOISE,
+                   help="start joints: default pose + N(0, s^2) [rad]")
     p.add_argument("--latent", action="store_true", help="also the latent analysis (PaCMAP, correlation, modulation)")
     p.add_argument("--videos", action="store_true", help="also a clip per checkpoint and scenario (videos/*.mp4, "
                    "linked from report.md): its first --video-robots robots side by side, falls included")
@@ -57,6 +63,10 @@ def main() -> None:
     a = p.parse_args()
     if not 1 <= a.robots <= 4096:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
+    try:
+        starts = protocol_starts(a.start_yaw, a.start_joint_noise)
+    except ValueError as e:
+        raise SystemExit(f"--start-yaw / --start-joint-noise: {e}") from None
     if a.videos and not 1 <= a.video_robots <= min(a.robots, 8):
         raise SystemExit(f"--video-robots must be in [1, min(--robots, 8)], got {a.video_robots}")
     names = a.names or [c.name if c.is_dir() else (c.parent.name or c.stem) for c in a.checkpoints]  # run folders too
@@ -84,7 +94,7 @@ def main() -> None:
     for ph in physics:
         out = a.out_dir / ph if len(physics) > 1 else a.out_dir
         out.mkdir(parents=True, exist_ok=True)
-        by_physics[ph] = evaluate(loaded, a.sets, robots=a.robots, seed=a.seed, physics=ph,
+        by_physics[ph] = evaluate(loaded, a.sets, robots=a.robots, seed=a.seed, physics=ph, starts=starts,
                                   latent_dir=out if a.latent else None,
                                   video_dir=out / "videos" if a.videos else None, video_robots=a.video_robots)
         reports.append(write_physics(by_physics[ph], out, command, _video_links(by_physics[ph], out, a.out_dir)))

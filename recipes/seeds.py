@@ -14,7 +14,9 @@ later seeds wait for it), each finished seed is evaluated once (``seedS/eval/``,
 on), and ``OUT_DIR/seeds.md``, ``seeds.json`` and ``seeds.png`` are rewritten from the seeds evaluated so far, with a
 table of each run's budget and health (skipped steps, trust-region stops, non-finite resets). ``--baseline DIR``
 (another seeds folder, e.g. the blind recipe's) adds to ``seeds.md`` both groups' success and the gap of their means,
-per physics and scenario, and says where their min-max ranges do not overlap.
+per physics and scenario, and says where their min-max ranges do not overlap; both must be evaluated from the same
+starts (``--start-yaw``, ``--start-joint-noise``, as in ``recipes/evaluate.py``: a seed evaluated from other starts is
+evaluated again, a baseline is refused until it is).
 
 ``--jobs J`` runs the seeds in J processes side by side: the k-th seed of ``--seeds`` goes to job k mod J (one after
 another within a job), job j logs to ``OUT_DIR/job{j}.log``, each job gets an equal share of the CPUs as torch and
@@ -33,7 +35,7 @@ from pathlib import Path
 
 from dwqpp.evaluation.protocol import SETS, evaluate
 from dwqpp.evaluation.report import write_json, write_outputs
-from dwqpp.evaluation.runner import PHYSICS
+from dwqpp.evaluation.runner import PHYSICS, START_JOINT_NOISE, START_YAW, describe_starts, protocol_starts, starts_of
 from dwqpp.evaluation.seeds import (
     bar_markdown,
     gap_markdown,
@@ -72,6 +74,9 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--robots", type=int, default=256, help="robots per scenario (the paper: 1,000)")
     p.add_argument("--physics", choices=[*PHYSICS, "both"], default="both")
     p.add_argument("--eval-seed", type=int, default=0, help="the evaluation's seed (the same for every run)")
+    p.add_argument("--start-yaw", type=float, default=START_YAW, help="start headings ~ U(-s, s) [rad]")
+    p.add_argument("--start-joint-noise", type=float, default=START_JOINT_NOISE,
+                   help="start joints: default pose + N(0, s^2) [rad]")
     p.add_argument("--baseline", type=Path, default=None,
                    help="another seeds folder (e.g. the blind recipe's): seeds.md adds a table of the success of both "
                         "and the gap of their means, from its seeds.json")
@@ -85,8 +90,17 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
     if not 1 <= a.jobs <= len(a.seeds):
         raise SystemExit(f"--jobs must be in [1, {len(a.seeds)}] (at least one seed per job), got {a.jobs}")
+    try:
+        a.starts = protocol_starts(a.start_yaw, a.start_joint_noise)
+    except ValueError as e:
+        raise SystemExit(f"--start-yaw / --start-joint-noise: {e}") from None
     if a.baseline is not None and not a.baseline.is_dir():
         raise SystemExit(f"--baseline {a.baseline} is not a folder; give the --out-dir of another recipes/seeds.py run")
+    if a.baseline is not None and (other := a.baseline / "seeds.json").exists() and \
+            (theirs := starts_of(json.loads(other.read_text()))) != a.starts:
+        raise SystemExit(f"--baseline {a.baseline} was evaluated from starts {theirs}, this run's are {a.starts}; "
+                         f"evaluate it again first (recipes/seeds.py with its own seeds, recipe and training flags, "
+                         f"--out-dir {a.baseline})")
     for flag in ("--seed", "--out-dir", "--resume"):
         if flag in train_args:
             raise SystemExit(f"{flag} is set per seed by this recipe; leave it out of the training flags")
@@ -106,7 +120,7 @@ def main(argv: list[str] | None = None) -> None:
         for s, cfg in cfgs.items():
             if (iteration := checkpoint_iteration(cfg)) < cfg.iterations:
                 print(f"seed {s} stands at iteration {iteration} of {cfg.iterations} (see its job's log)")
-        write_summary(a.out_dir, a.seeds, physics, command, a.baseline)
+        write_summary(a.out_dir, a.seeds, physics, command, a.starts, a.baseline)
         if failed:
             raise SystemExit(f"{len(failed)} of {a.jobs} jobs failed; see {', '.join(failed)}")
         return
@@ -125,7 +139,7 @@ def main(argv: list[str] | None = None) -> None:
             break
         evaluate_seed(run, f"seed{s}", a, physics, command)
     if not a.no_summary:
-        write_summary(a.out_dir, a.seeds, physics, command, a.baseline)
+        write_summary(a.out_dir, a.seeds, physics, command, a.starts, a.baseline)
 
 
 def run_jobs(train_args: list[str], a: argparse.Namespace, command: str) -> list[str]:
@@ -136,7 +150,8 @@ def run_jobs(train_args: list[str], a: argparse.Namespace, command: str) -> list
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
     threads = str(max(1, cpus // a.jobs))
     ours = ["--out-dir", str(a.out_dir), "--recipe", a.recipe, "--sets", *a.sets, "--robots", str(a.robots),
-            "--physics", a.physics, "--eval-seed", str(a.eval_seed), "--no-summary", "--command", command]
+            "--physics", a.physics, "--eval-seed", str(a.eval_seed), "--start-yaw", str(a.start_yaw),
+            "--start-joint-noise", str(a.start_joint_noise), "--no-summary", "--command", command]
     a.out_dir.mkdir(parents=True, exist_ok=True)
     procs = []
     try:
@@ -157,28 +172,36 @@ def run_jobs(train_args: list[str], a: argparse.Namespace, command: str) -> list
 
 
 def evaluate_seed(run: Path, name: str, a: argparse.Namespace, physics: list[str], command: str) -> None:
-    """The protocol for one seed's final checkpoint, into ``run/eval`` (skipped when done for this iteration)."""
+    """The protocol for one seed's final checkpoint, into ``run/eval`` (skipped when done for this iteration from
+    these starts)."""
     iteration = int(read_state(run / "checkpoint.pt")["iteration"])
     out = run / "eval"
     done = out / "results.json"
-    if done.exists() and json.loads(done.read_text()).get("iteration") == iteration:
+    if done.exists() and (r := json.loads(done.read_text())).get("iteration") == iteration \
+            and starts_of(r) == a.starts:
         return
     loaded = {name: read_policy(run)}
     both = {}
     for ph in physics:
-        both[ph] = evaluate(loaded, a.sets, robots=a.robots, seed=a.eval_seed, physics=ph) | {"iteration": iteration}
+        both[ph] = evaluate(loaded, a.sets, robots=a.robots, seed=a.eval_seed, physics=ph, starts=a.starts) \
+            | {"iteration": iteration}
     write_outputs(both, out, command, meta={"iteration": iteration})
 
 
-def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: str,
+def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: str, starts: dict[str, float],
                   baseline: Path | None = None) -> None:
-    """seeds.md, seeds.json and seeds.png from every seed evaluated so far; with ``baseline`` (another seeds folder)
-    seeds.md also compares the two groups' success."""
+    """seeds.md, seeds.json and seeds.png from every seed evaluated so far from ``starts``; with ``baseline``
+    (another seeds folder) seeds.md also compares the two groups' success."""
     evaluated = {}
     for s in seeds:
         f = out_dir / f"seed{s}" / "eval" / "results.json"
         if f.exists():
-            evaluated[s] = json.loads(f.read_text())["physics"]
+            r = json.loads(f.read_text())
+            if starts_of(r) == starts:
+                evaluated[s] = r["physics"]
+            else:
+                print(f"seed {s}: evaluated from starts {starts_of(r)}, not {starts}; left out of the table until "
+                      "it is evaluated again (finish its run, or run this command again)")
     if not evaluated:
         print("no seed evaluated yet")
         return
@@ -190,8 +213,10 @@ def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: 
                 h |= stairs_up_level(read_state(out_dir / f"seed{s}" / "checkpoint.pt"))
             except (CheckpointError, ValueError, KeyError) as e:  # unreadable, or Ray collection: no level column
                 print(f"seed {s}: no stairs-up level in the table ({e})")
-    write_json({"seeds": sorted(evaluated), "tables": tables, "runs": health}, out_dir / "seeds.json")
-    md = seeds_markdown(tables, f"{out_dir.name}: {len(evaluated)} seeds", command) + "\n" + health_markdown(health)
+    write_json({"seeds": sorted(evaluated), "starts": starts, "tables": tables, "runs": health},
+               out_dir / "seeds.json")
+    md = seeds_markdown(tables, f"{out_dir.name}: {len(evaluated)} seeds", command, describe_starts(starts)) \
+        + "\n" + health_markdown(health)
     base_tables = None
     if baseline is not None:
         if (other := baseline / "seeds.json").exists():

@@ -118,6 +118,17 @@ def test_seeds_recipe_trains_evaluates_and_resumes(seeds_run: Path) -> None:
     assert (tmp_path / "seed1" / "eval" / "results.json").stat().st_mtime_ns == evaluated
     md = (tmp_path / "seeds.md").read_text()
     assert f"## {tmp_path.name} against {tmp_path.name}" in md and "## Against the release bar" in md
+    assert table["starts"] == {"yaw": 0.15, "joint_noise": 0.02} and "headings ~ U(-0.15, 0.15) rad" in md
+    with pytest.raises(SystemExit, match=r"--baseline .* was evaluated from starts .*'yaw': 0.15.*, this run's are"):
+        recipe.main([*argv[:3], "--baseline", str(tmp_path), "--start-yaw", "0.1", *argv[3:]])
+    recipe.main(["--seeds", "1", "--out-dir", str(tmp_path), "--start-joint-noise", "0", *ARGV])  # evaluated again
+    again = json.loads((tmp_path / "seed1" / "eval" / "results.json").read_text())
+    assert again["starts"] == {"yaw": 0.15, "joint_noise": 0.0} == again["physics"]["nominal"]["starts"]
+    assert json.loads((tmp_path / "seeds.json").read_text())["seeds"] == [1]      # seed 0's starts differ: left out
+    recipe.main(argv)                                                             # seed 1 back to the protocol's
+    assert json.loads((tmp_path / "seeds.json").read_text())["seeds"] == [0, 1]
+    with pytest.raises(SystemExit, match="--start-yaw / --start-joint-noise: start yaw must be in"):
+        recipe.main([*argv[:3], "--start-yaw", "4", *argv[3:]])
     with pytest.raises(SystemExit, match="--seed is set per seed"):
         recipe.main([*argv, "--seed", "3"])
     with pytest.raises(SystemExit, match="--jobs must be in \\[1, 2\\]"):

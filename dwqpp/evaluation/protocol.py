@@ -13,7 +13,7 @@ from tqdm import tqdm
 
 from dwqpp.evaluation import scenarios as S
 from dwqpp.evaluation.latent_report import analyze_latents
-from dwqpp.evaluation.runner import checkpoint_policy, run_scenario
+from dwqpp.evaluation.runner import checkpoint_policy, protocol_starts, run_scenario
 from dwqpp.evaluation.video import ScenarioClip
 from dwqpp.training.config import TrainCfg
 
@@ -33,17 +33,19 @@ SETS = {
 
 
 def evaluate(loaded: dict[str, tuple[dict, TrainCfg, str]], set_names: list[str], *, robots: int, seed: int,
-             physics: str = "randomized", latent_dir: Path | None = None, video_dir: Path | None = None,
-             video_robots: int = 3) -> dict:
+             physics: str = "randomized", starts: dict[str, float] | None = None, latent_dir: Path | None = None,
+             video_dir: Path | None = None, video_robots: int = 3) -> dict:
     """Every scenario of the named sets for every checkpoint under ``physics``: the dict of ``results.json``.
 
     ``loaded``: name -> (model state, config, which weights), as :func:`~dwqpp.training.checkpoint.read_policy`
-    returns them. ``latent_dir``: also the latent analysis, written there (one folder per checkpoint).
-    ``video_dir``: also a clip per checkpoint and scenario of its first ``video_robots`` robots, side by side
-    (``<name>_<scenario>.mp4``; falls included), listed in ``results["videos"]``.
+    returns them. ``starts``: the spread of the robots' starts (:func:`~dwqpp.evaluation.runner.protocol_starts`,
+    default the protocol's), recorded in the results. ``latent_dir``: also the latent analysis, written there (one
+    folder per checkpoint). ``video_dir``: also a clip per checkpoint and scenario of its first ``video_robots``
+    robots, side by side (``<name>_<scenario>.mp4``; falls included), listed in ``results["videos"]``.
     """
     sets = {s: SETS[s]() for s in set_names}
-    results = {"robots": robots, "seed": seed, "physics": physics, "checkpoints": {},
+    starts = protocol_starts() if starts is None else starts
+    results = {"robots": robots, "seed": seed, "physics": physics, "starts": starts, "checkpoints": {},
                "weights": {n: label for n, (_, _, label) in loaded.items()},
                "sets": {k: [sc.name for sc in v] for k, v in sets.items()}}
     scenarios: dict[str, S.Scenario] = {}      # sets share scenarios (failures and stairs_10_15: the 10 cm flight);
@@ -58,7 +60,8 @@ def evaluate(loaded: dict[str, tuple[dict, TrainCfg, str]], set_names: list[str]
             cache[name] = (cfg, checkpoint_policy(cfg, state))
         cfg, policy = cache[name]
         clip = ScenarioClip(name, min(video_robots, robots)) if video_dir is not None else None
-        res = run_scenario(cfg, policy, sc, num_robots=robots, seed=seed, physics=physics, on_step=clip)
+        res = run_scenario(cfg, policy, sc, num_robots=robots, seed=seed, physics=physics, starts=starts,
+                           on_step=clip)
         results["checkpoints"].setdefault(name, {})[sc.name] = res["summary"]
         if clip is not None and video_dir is not None:
             path = clip.write(video_dir / f"{name.replace('/', '_')}_{sc.name}.mp4")

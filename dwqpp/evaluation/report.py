@@ -10,6 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
+from dwqpp.evaluation.runner import LINE_STARTS, describe_starts
 from dwqpp.evaluation.scenarios import flight_of
 
 
@@ -37,6 +38,7 @@ def markdown(results: dict, command: str) -> str:
             " (the training's randomization ranges, drawn per robot: payload, PD gains, motor strength, CoM shift, "
             "friction 0.2-1.25; no pushes)." if results["physics"] == "randomized" else
             " (the model's own values: no payload, nominal gains and motor strength, no CoM shift, friction 1)."), ""]
+    lines += [describe_starts(results.get("starts", LINE_STARTS)), ""]
     if "weights" in results:
         lines += ["Weights: " + "; ".join(f"{n}: {w}" for n, w in results["weights"].items()) + ".", ""]
     names = list(results["checkpoints"])
@@ -118,10 +120,11 @@ def write_physics(results: dict, where: Path, command: str, extra: str = "") -> 
 
 def write_combined(by_physics: dict[str, dict], reports: list[str], out: Path, meta: dict | None = None) -> None:
     """``out/report.md`` holding every physics' report (each labelled by its own title) and ``out/results.json`` with
-    ``{"robots", "seed", "physics": {physics: results}}`` plus ``meta``."""
+    ``{"robots", "seed", "starts", "physics": {physics: results}}`` plus ``meta``."""
     (out / "report.md").write_text("\n\n".join(reports))
     first = next(iter(by_physics.values()))
-    write_json({"robots": first["robots"], "seed": first["seed"], "physics": by_physics, **(meta or {})},
+    write_json({"robots": first["robots"], "seed": first["seed"], "starts": first.get("starts", LINE_STARTS),
+                "physics": by_physics, **(meta or {})},
                out / "results.json")
 
 

@@ -34,6 +34,38 @@ Policy = Callable[[TensorDictBase], TensorDictBase]
 # values (no payload, nominal gains, no CoM shift, friction 1).
 PHYSICS = ("randomized", "nominal")
 
+# Where the protocol's robots start: on a line across the tile, headings ~ U(-START_YAW, START_YAW) [rad], joints at
+# the default pose + N(0, START_JOINT_NOISE^2) [rad], as the sim-to-sim bridge's runs (recipes/deploy_sim.py). The
+# spread makes the robots of a scenario distinct trials under nominal physics too, where the physics, the sensors and
+# the deterministic policy are otherwise the same for every robot. Results written before the spread have none
+# (``starts`` missing: line starts, heading +x, default pose).
+START_YAW, START_JOINT_NOISE = 0.15, 0.02
+LINE_STARTS = {"yaw": 0.0, "joint_noise": 0.0}
+
+
+def protocol_starts(start_yaw: float = START_YAW, start_joint_noise: float = START_JOINT_NOISE) -> dict[str, float]:
+    """The starts' spread as ``results.json`` records it; raises on a spread outside [0, pi] / [0, 0.5] rad."""
+    if not 0.0 <= start_yaw <= math.pi or not 0.0 <= start_joint_noise <= 0.5:
+        raise ValueError(f"start yaw must be in [0, pi] rad and start joint noise in [0, 0.5] rad, got {start_yaw} "
+                         f"and {start_joint_noise}")
+    return {"yaw": float(start_yaw), "joint_noise": float(start_joint_noise)}
+
+
+def describe_starts(starts: dict[str, float]) -> str:
+    """The reports' sentence for a spread of starts."""
+    if starts == LINE_STARTS:
+        return ("Starts: on a line across the tile, all heading +x in the default pose (under nominal physics the "
+                "robots of a scenario are then near-copies).")
+    return (f"Starts: on a line across the tile, headings ~ U(-{starts['yaw']:g}, {starts['yaw']:g}) rad, joints at "
+            f"the default pose + N(0, {starts['joint_noise']:g}^2) rad.")
+
+
+def starts_of(results: dict) -> dict[str, float]:
+    """The starts a ``results.json`` (one physics', or the combined file's first) was evaluated from."""
+    if "starts" not in results and isinstance(results.get("physics"), dict):
+        results = next(iter(results["physics"].values()), {})
+    return results.get("starts", LINE_STARTS)
+
 
 def checkpoint_policy(cfg: TrainCfg, model_state: dict) -> Policy:
     """The deterministic policy of a checkpoint (latent means, v = v_hat, action = mean), writing its latents."""
@@ -69,9 +101,9 @@ def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int,
     """The training env rebuilt on the scenario's tile, in evaluation mode, commands fixed to (vx, 0, 0), under
     ``physics`` (:data:`PHYSICS`).
 
-    The protocol's robots start on a line across the tile, facing +x, joints at the default pose; ``start_yaw``
-    [rad] (heading ~ U(-s, s)) and ``start_joint_noise`` [rad] (joints + N(0, s^2)) spread the starts, as the
-    sim-to-sim bridge's runs are spread (``recipes/deploy_sim.py``)."""
+    The robots start on a line across the tile, headings ~ U(-``start_yaw``, ``start_yaw``) [rad], joints at the
+    default pose + N(0, ``start_joint_noise``^2) [rad]: by default all at heading +x in the default pose; the
+    protocol's spread is :data:`START_YAW`, :data:`START_JOINT_NOISE` (:func:`run_scenario`)."""
     cmd, randomization = forward_command(sc.vx), protocol_randomization(cfg.env.randomization, physics)
     sensor = cfg.env.sensor if sc.sensor == cfg.env.sensor.kind else _swap_sensor(cfg.env.sensor, sc.sensor)
     env_cfg = dataclasses.replace(cfg.env, num_envs=num_robots, commands=cmd, curriculum=False, max_init_level=0,
@@ -99,16 +131,20 @@ def _swap_sensor(s: SensorCfg, kind: str) -> SensorCfg:
 @torch.no_grad()
 def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int, seed: int = 0,
                  env=None, keep_records: bool = False, physics: str = "randomized",
+                 starts: dict[str, float] | None = None,
                  on_step: Callable[[QuadrupedEnv, TensorDictBase, int], None] | None = None) -> dict:
     """Simulate ``sc`` for N robots; returns per-robot metric tensors and their summary.
 
     With ``keep_records`` the raw [T, N, ...] records are returned too, with the latents (``z_p``, ``z_e``,
     ``z_pe`` when the policy writes them) and the feet (height above the terrain, contact) for gait analysis.
     ``on_step(base_env, td, t)`` is called at every control step after the policy acted (videos: ``video.py``).
+    ``starts``: the spread of the starts (:func:`protocol_starts`; default the protocol's), when ``env`` is not given.
     """
-    env = env if env is not None else scenario_env(cfg, sc, num_robots, seed, physics)
+    starts = protocol_starts() if starts is None else starts
+    env = env if env is not None else scenario_env(cfg, sc, num_robots, seed, physics, start_yaw=starts["yaw"],
+                                                   start_joint_noise=starts["joint_noise"])
     base = quadruped(env)
-    td = env.reset()                                     # robots on a line across the tile (spawn_line), facing +x
+    td = env.reset()                                     # robots on a line across the tile (spawn_line)
     if sc.vx_max is not None:
         base.task.commands[:, 0] = torch.linspace(sc.vx, sc.vx_max, num_robots)
         td[layout.COMMAND_KEY] = base.task.commands.clone()

@@ -144,3 +144,31 @@ def test_protocol_starts_face_x_at_the_default_pose_and_spread_only_when_asked()
     assert yaw.abs().max() <= 0.15 + 1e-6 and yaw.std() > 0.03
     assert 0.01 < (spread.sim.qpos()[:, spread.physics.jq] - q0).std() < 0.03
     assert [s.name for s in SETS["stairs_10_20"]()] == [f"stairs_rise{r:.2f}_run0.3" for r in (0.10, 0.15, 0.20)]
+
+
+def test_the_protocol_spreads_its_starts_and_records_them() -> None:
+    """run_scenario starts the robots spread by default (headings differ under nominal physics), from line starts when
+    asked; starts_of reads a results file's spread back (files written before the spread: line starts). That
+    evaluate() writes it: tests/test_seeds.py, on a whole run."""
+    from dwqpp.envs.rotations import yaw_of
+    from dwqpp.evaluation.runner import LINE_STARTS, describe_starts, protocol_starts, starts_of
+
+    assert protocol_starts() == {"yaw": 0.15, "joint_noise": 0.02}                 # the sim-to-sim bridge's spread
+    with pytest.raises(ValueError, match="start yaw must be in"):
+        protocol_starts(-0.1, 0.0)
+    with pytest.raises(ValueError, match="start joint noise in"):
+        protocol_starts(0.1, 0.6)
+    sc = dataclasses.replace(S.flat(), seconds=0.1)
+    yaws = {}
+    for name, starts in (("spread", None), ("line", LINE_STARTS)):
+        def first_step(base, td, t, name=name) -> None:
+            if t == 0:
+                yaws[name] = yaw_of(base.sim.qpos()[:, 3:7])
+        run_scenario(CFG, zero_policy, sc, num_robots=8, physics="nominal", starts=starts, on_step=first_step)
+    assert yaws["spread"].std() > 0.03 and yaws["line"].abs().max() < 1e-6
+    assert describe_starts(protocol_starts()).endswith("headings ~ U(-0.15, 0.15) rad, joints at the default pose + "
+                                                       "N(0, 0.02^2) rad.")
+    assert "near-copies" in describe_starts(LINE_STARTS)
+    assert starts_of({"physics": {"nominal": {"robots": 2}}}) == LINE_STARTS                 # written before the spread
+    assert starts_of({"physics": {"nominal": {"starts": protocol_starts()}}}) == protocol_starts()
+    assert starts_of({"robots": 2, "starts": LINE_STARTS, "physics": "nominal"}) == LINE_STARTS
