@@ -57,6 +57,15 @@ class TileParams:
     gap_width: float = 0.0  # rim-to-rim moat width [m]
     gap_depth: float = 1.0  # moat depth [m]
 
+    def measure(self) -> tuple[str, str, str] | None:
+        """What the curriculum's levels change on this kind: (name, unit, value), e.g. ("rise", "cm", "11.4");
+        None for the kinds whose levels change roughness or obstacle heights only (flat, rough, discrete, ramp)."""
+        if "stairs" in self.kind:
+            return "rise", "cm", f"{100 * self.step_rise:.1f}"
+        if "slope" in self.kind:
+            return "slope", "tan", f"{self.slope:.2f}"
+        return ("gap", "m", f"{self.gap_width:.2f}") if self.kind == "gap" else None
+
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
             raise ValueError(f"kind must be one of {KINDS}, got {self.kind!r}")

@@ -49,9 +49,9 @@ def probe_levels(cfg: TrainCfg, model_state: dict, *, kind: str, levels: list[in
                  seed: int = 0) -> list[dict]:
     """One episode per robot on ``kind`` tiles at each level; returns one row per level (shares in [0, 1]).
 
-    Row: level, difficulty parameter (rise / slope / gap at that level), promoted, demoted, fell (terminated before
-    the episode's end; a promoted robot that walks on past its tile's edge may drop off it and count here too), mean
-    distance [m], mean height gained [m] (highest base height above the spawn's).
+    Row: level, the tile's parameters at that level (``params``; its rise, slope and gap also as numbers), promoted,
+    demoted, fell (terminated before the episode's end; a promoted robot that walks on past its tile's edge may drop
+    off it and count here too), mean distance [m], mean height gained [m] (highest base height above the spawn's).
     """
     columns = cfg.env.terrain.columns
     on_kind = [c for c, k in enumerate(columns) if k == kind]
@@ -88,21 +88,21 @@ def probe_levels(cfg: TrainCfg, model_state: dict, *, kind: str, levels: list[in
         promote, demote = level_moves(dist, cmd_dist, cfg.env.terrain.tile_size)
         d = cfg.env.terrain.difficulties[lv]
         p = tile_params(cfg.env.terrain, kind, d)
-        rows.append({"level": lv, "rise_cm": 100 * p.step_rise, "slope": p.slope, "gap_m": p.gap_width,
+        rows.append({"level": lv, "params": p, "rise_cm": 100 * p.step_rise, "slope": p.slope, "gap_m": p.gap_width,
                      "promoted": promote.float().mean().item(), "demoted": demote.float().mean().item(),
                      "fell": (~alive).float().mean().item(), "distance_m": dist.mean().item(),
                      "climb_m": climb.mean().item()})
     return rows
 
 
-def format_rows(rows: list[dict], kind: str) -> list[str]:
+def format_rows(rows: list[dict]) -> list[str]:
     """The printed table: one line per level."""
-    what = "rise [cm]" if "stairs" in kind else "slope" if "slope" in kind else "gap [m]" if kind == "gap" else ""
+    m = rows[0]["params"].measure() if rows else None
+    what = "" if m is None else f"{m[0]} [{m[1]}]"
     lines = [f"{'level':>5} {what:>9} {'promoted':>9} {'demoted':>8} {'fell':>6} {'distance [m]':>13} "
              f"{'height gained [m]':>18}"]
     for r in rows:
-        at = (f"{r['rise_cm']:.1f}" if "stairs" in kind else f"{r['slope']:.2f}" if "slope" in kind
-              else f"{r['gap_m']:.2f}" if kind == "gap" else "")
+        at = "" if m is None else r["params"].measure()[2]
         lines.append(f"{r['level']:>5} {at:>9} {100 * r['promoted']:>8.1f}% {100 * r['demoted']:>7.1f}% "
                      f"{100 * r['fell']:>5.1f}% {r['distance_m']:>13.2f} {r['climb_m']:>18.2f}")
     return lines
@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(str(e)) from None
     print(f"{a.checkpoint}: {label} weights, {a.robots} robots per level on {a.kind}, {a.commands} commands, "
           f"{a.physics} physics, one {a.seconds or cfg.env.episode_length_s:g} s episode each")
-    print("\n".join(format_rows(rows, a.kind)))
+    print("\n".join(format_rows(rows)))
 
 
 if __name__ == "__main__":

@@ -65,8 +65,8 @@ def level_report(path: Path) -> list[str]:
         on = [lv for lv, k in zip(levels.tolist(), kind_of, strict=True) if k == kind]
         hist = Counter(on)
         p = tile_params(cfg, kind, _difficulty(cfg.difficulties, mean)) if on else None
-        at = ("" if p is None else f"rise {100 * p.step_rise:.1f} cm" if "stairs" in kind else
-              f"slope {p.slope:.2f}" if "slope" in kind else f"gap {p.gap_width:.2f} m" if kind == "gap" else "")
+        m = None if p is None else p.measure()
+        at = "" if m is None else f"{m[0]} {m[2]} {m[1]}"                        # "rise 11.4 cm"
         lines.append(f"{kind:<14} {len(on):>6} {mean:>10.2f} {at:>12}  "
                      + " ".join(str(hist.get(lv, 0)) for lv in range(len(cfg.difficulties))))
     return lines

@@ -71,6 +71,15 @@ def test_tile_params_validation_names_the_field() -> None:
         single_tile_terrain(TileParams(kind="linear_stairs", step_rise=0.1, num_steps=40), rng=np.random.default_rng())
 
 
+def test_tile_measure_names_what_the_levels_change() -> None:
+    cfg = TerrainCfg()
+    assert tile_params(replace(cfg, min_step_height=0.07, max_step_height=0.27), "stairs_up", 0.5).measure() == (
+        "rise", "cm", "17.0")
+    assert TileParams(kind="slope_down", slope=0.25).measure() == ("slope", "tan", "0.25")
+    assert TileParams(kind="gap", gap_width=0.3).measure() == ("gap", "m", "0.30")
+    assert TileParams(kind="discrete").measure() is None and TileParams(kind="rough").measure() is None
+
+
 def test_default_columns_follow_proportions() -> None:
     cols = TerrainCfg().columns
     assert [cols.count(k) for k in GRID_KINDS] == [1, 2, 2, 2, 3, 3, 2, 1]

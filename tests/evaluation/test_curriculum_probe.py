@@ -26,7 +26,7 @@ def test_released_checkpoint_promotes_on_low_stairs_and_not_at_the_top() -> None
     assert low["climb_m"] > high["climb_m"]
     for r in rows:
         assert 0.0 <= r["promoted"] + r["demoted"] <= 1.0 and 0.0 <= r["fell"] <= 1.0
-    lines = format_rows(rows, "stairs_up")
+    lines = format_rows(rows)
     assert len(lines) == 3 and "rise [cm]" in lines[0]
 
 
