@@ -18,7 +18,7 @@ robot's meshes moving with its bodies, the base trajectory, commanded and true f
 Beside each nominal stair flight it runs the project env's evaluation of the same flight (``dwqpp.evaluation``,
 nominal physics, as many robots, the same start spread), so the sim-to-sim gap is read from one run
 (``--no-env-reference`` skips it). The spread (the evaluation protocol's own, ``START_YAW`` and
-``START_JOINT_NOISE`` of ``dwqpp.evaluation.runner``) matters: from one start (facing +x, the default pose) every
+``START_JOINT_NOISE`` of ``dwqpp.evaluation.scenarios``) matters: from one start (facing +x, the default pose) every
 bridge run is the same trajectory, while a slow climber's success within 10 s depends on where its gait meets the
 first riser (docs/deployment.md).
 """
@@ -35,7 +35,7 @@ import numpy as np
 from dwqpp.deploy import Runtime
 from dwqpp.deploy.bridge import COURSES, Bridge, build_model, course
 from dwqpp.evaluation.play_log import log_robot_meshes, log_robot_poses
-from dwqpp.evaluation.runner import START_JOINT_NOISE, START_YAW
+from dwqpp.evaluation.scenarios import START_JOINT_NOISE, START_YAW
 from dwqpp.evaluation.scene_view import BodyPoses
 from dwqpp.training.checkpoint import CheckpointError, read_policy
 from dwqpp.training.export import export

@@ -35,7 +35,8 @@ import torch  # noqa: E402
 
 from dwqpp.evaluation.protocol import SETS, evaluate  # noqa: E402
 from dwqpp.evaluation.report import write_combined, write_physics  # noqa: E402
-from dwqpp.evaluation.runner import PHYSICS, START_JOINT_NOISE, START_YAW, protocol_starts  # noqa: E402
+from dwqpp.evaluation.runner import PHYSICS  # noqa: E402
+from dwqpp.evaluation.scenarios import START_JOINT_NOISE, START_YAW, protocol_starts  # noqa: E402
 from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, read_policy  # noqa: E402
 
 

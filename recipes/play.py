@@ -5,8 +5,9 @@
         --terrain linear_stairs --step-rise 0.10 --seconds 8 --video stairs.gif       # side by side
     python recipes/play.py CKPT --terrain stairs_up --difficulty 0.3 --out play.rrd --spawn
 
-The robots start as in the evaluation (``recipes/evaluate.py``): on a line across the tile's centre facing +x, with
-the forward command ``--vx`` and yaw-rate commands that hold that heading; ``--terrain linear_stairs`` is the
+The robots start on a line across the tile's centre facing +x in the default pose (the evaluation's line, without
+its spread of headings and joints: ``recipes/evaluate.py``), with the forward command ``--vx`` and yaw-rate commands
+that hold that heading; ``--terrain linear_stairs`` is the
 evaluation's flight (10 steps of ``--step-rise`` and 0.3 m treads from 1 m ahead).
 
 ``--video`` (.mp4 or .gif) renders the MuJoCo scene headless (``MUJOCO_GL=egl`` is chosen when there is no

@@ -26,6 +26,7 @@ from pathlib import Path
 
 from dwqpp.evaluation.model_card import model_card
 from dwqpp.evaluation.report import plot_success_vs_rise, write_combined
+from dwqpp.evaluation.scenarios import describe_starts, starts_of
 from dwqpp.evaluation.seeds import run_health
 from dwqpp.training.checkpoint import CheckpointError, read_state
 from dwqpp.training.curve import plot_learning_curve
@@ -56,6 +57,11 @@ def check(a: argparse.Namespace) -> tuple[dict, dict[str, dict]]:
                          f"{state['iteration']}: evaluate it again (recipes/seeds.py does it when rerun)")
     if a.seeds_dir is not None and not (a.seeds_dir / "seeds.json").exists():
         raise SystemExit(f"--seeds-dir: {a.seeds_dir / 'seeds.json'} does not exist; run recipes/seeds.py for it")
+    if a.seeds_dir is not None and (theirs := starts_of(json.loads((a.seeds_dir / "seeds.json").read_text()))) \
+            != (ours := starts_of(top)):
+        raise SystemExit(f"--seeds-dir: its seeds were evaluated from other starts ({describe_starts(theirs)}) than "
+                         f"the run ({describe_starts(ours)}); run recipes/seeds.py for both with the same "
+                         "--start-yaw / --start-joint-noise")
     dest = a.to / a.name
     run, out = a.run.resolve(), dest.resolve()
     if run == out or run in out.parents or out in run.parents:

@@ -35,7 +35,8 @@ from pathlib import Path
 
 from dwqpp.evaluation.protocol import SETS, evaluate
 from dwqpp.evaluation.report import write_json, write_outputs
-from dwqpp.evaluation.runner import PHYSICS, START_JOINT_NOISE, START_YAW, describe_starts, protocol_starts, starts_of
+from dwqpp.evaluation.runner import PHYSICS
+from dwqpp.evaluation.scenarios import START_JOINT_NOISE, START_YAW, describe_starts, protocol_starts, starts_of
 from dwqpp.evaluation.seeds import (
     bar_markdown,
     gap_markdown,
@@ -98,9 +99,10 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"--baseline {a.baseline} is not a folder; give the --out-dir of another recipes/seeds.py run")
     if a.baseline is not None and (other := a.baseline / "seeds.json").exists() and \
             (theirs := starts_of(json.loads(other.read_text()))) != a.starts:
-        raise SystemExit(f"--baseline {a.baseline} was evaluated from starts {theirs}, this run's are {a.starts}; "
-                         f"evaluate it again first (recipes/seeds.py with its own seeds, recipe and training flags, "
-                         f"--out-dir {a.baseline})")
+        raise SystemExit(f"--baseline {a.baseline} was evaluated from other starts than this command's: "
+                         f"{start_flags(theirs)} against {start_flags(a.starts)}; give this command its flags, or "
+                         f"evaluate it again (recipes/seeds.py with its seeds, recipe and training flags, --out-dir "
+                         f"{a.baseline})")
     for flag in ("--seed", "--out-dir", "--resume"):
         if flag in train_args:
             raise SystemExit(f"{flag} is set per seed by this recipe; leave it out of the training flags")
@@ -188,6 +190,11 @@ def evaluate_seed(run: Path, name: str, a: argparse.Namespace, physics: list[str
     write_outputs(both, out, command, meta={"iteration": iteration})
 
 
+def start_flags(starts: dict[str, float]) -> str:
+    """A spread of starts as this recipe's flags."""
+    return f"--start-yaw {starts['yaw']:g} --start-joint-noise {starts['joint_noise']:g}"
+
+
 def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: str, starts: dict[str, float],
                   baseline: Path | None = None) -> None:
     """seeds.md, seeds.json and seeds.png from every seed evaluated so far from ``starts``; with ``baseline``
@@ -219,7 +226,10 @@ def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: 
         + "\n" + health_markdown(health)
     base_tables = None
     if baseline is not None:
-        if (other := baseline / "seeds.json").exists():
+        if (other := baseline / "seeds.json").exists() and starts_of(theirs := json.loads(other.read_text())) != starts:
+            print(f"--baseline: {other} is now from other starts ({start_flags(starts_of(theirs))}); seeds.md has no "
+                  "comparison")
+        elif other.exists():
             base_tables = json.loads(other.read_text())["tables"]
             md += "\n" + gap_markdown(tables, base_tables, out_dir.name, baseline.name)
         else:

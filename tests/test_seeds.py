@@ -119,12 +119,15 @@ def test_seeds_recipe_trains_evaluates_and_resumes(seeds_run: Path) -> None:
     md = (tmp_path / "seeds.md").read_text()
     assert f"## {tmp_path.name} against {tmp_path.name}" in md and "## Against the release bar" in md
     assert table["starts"] == {"yaw": 0.15, "joint_noise": 0.02} and "headings ~ U(-0.15, 0.15) rad" in md
-    with pytest.raises(SystemExit, match=r"--baseline .* was evaluated from starts .*'yaw': 0.15.*, this run's are"):
+    with pytest.raises(SystemExit, match=r"--baseline .* was evaluated from other starts than this command's: "
+                                         r"--start-yaw 0.15 --start-joint-noise 0.02 against --start-yaw 0.1 "):
         recipe.main([*argv[:3], "--baseline", str(tmp_path), "--start-yaw", "0.1", *argv[3:]])
     recipe.main(["--seeds", "1", "--out-dir", str(tmp_path), "--start-joint-noise", "0", *ARGV])  # evaluated again
     again = json.loads((tmp_path / "seed1" / "eval" / "results.json").read_text())
     assert again["starts"] == {"yaw": 0.15, "joint_noise": 0.0} == again["physics"]["nominal"]["starts"]
-    assert json.loads((tmp_path / "seeds.json").read_text())["seeds"] == [1]      # seed 0's starts differ: left out
+    recipe.write_summary(tmp_path, [0, 1], ["nominal"], "c", again["starts"])  # seed 0's starts differ: left out
+    assert json.loads((tmp_path / "seeds.json").read_text())["seeds"] == [1]
+    assert "joints at the default pose." in (tmp_path / "seeds.md").read_text()
     recipe.main(argv)                                                             # seed 1 back to the protocol's
     assert json.loads((tmp_path / "seeds.json").read_text())["seeds"] == [0, 1]
     with pytest.raises(SystemExit, match="--start-yaw / --start-joint-noise: start yaw must be in"):
@@ -151,6 +154,7 @@ def test_release_of_a_seed(seeds_run: Path, tmp_path: Path) -> None:
     card = (dest / "README.md").read_text()
     assert card.startswith("# `checkpoints/smoke/`: DreamWaQ++ on the Go1") and "`python x.py`" in card
     assert "`checkpoints/other/`" in card and "## Run health" in card and "This run is seed 0." in card
+    assert "Starts: on a line across the tile, headings ~ U(-0.15, 0.15) rad" in card
     assert "### stairs_10\n" in card and "| stairs_rise0.10_run0.3 | nominal |" in card   # a set, not a sweep
     assert "## Against the release bar" in (dest / "eval" / "seeds" / "seeds.md").read_text()
     with pytest.raises(SystemExit, match="exists and is not empty; pass --force"):
@@ -172,10 +176,15 @@ def test_release_refusals_and_an_older_evaluation(seeds_run: Path, tmp_path: Pat
     run = tmp_path / "run"
     shutil.copytree(seeds_run / "seed0", run)
     top = json.loads((run / "eval" / "results.json").read_text())
+    for r in top["physics"].values():                 # written before the evaluation recorded its starts
+        r.pop("starts")
     (run / "eval" / "results.json").write_text(json.dumps({"iteration": top["iteration"], "physics": top["physics"]}))
     (run / "eval" / "report.md").unlink()
     release = load_recipe("release").main
     args = [str(run), "--name", "old", "--to", str(tmp_path / "out"), "--command", "c"]
+    with pytest.raises(SystemExit, match=r"--seeds-dir: its seeds were evaluated from other starts \(Starts: on a line "
+                                         r"across the tile, headings"):
+        release([*args, "--seeds-dir", str(seeds_run)])     # the old evaluation has none recorded: line starts
     release(args)
     assert "# dwqpp evaluation report: nominal physics" in (tmp_path / "out" / "old" / "eval" / "report.md").read_text()
     (run / "eval" / "results.json").write_text(json.dumps({"iteration": 0, "physics": top["physics"]}))

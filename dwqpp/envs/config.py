@@ -43,7 +43,7 @@ class QuadrupedCfg:
     curriculum: bool = True               # game-style terrain curriculum
     max_init_level: int = 0               # robots start on levels [0, max_init_level]
     spawn_xy: float = 0.5                 # spawn offset ~ U(-s, s) around the tile centre, per axis [m]
-    spawn_yaw: float = float(np.pi)       # spawn heading ~ U(-s, s) [rad] (evaluation: 0, facing +x)
+    spawn_yaw: float = float(np.pi)       # spawn heading ~ U(-s, s) [rad] (evaluation: 0.15 about +x)
     spawn_line: float = 0.0               # evaluation: robot i spawns at y offset linspace(-l, l, N)[i] [m]
     spawn_joint_noise: float = 0.0        # joints start at the default pose + N(0, s^2) [rad] (0: exactly there)
     nthread: int = 0                      # native physics threads (0 = all cores)

@@ -63,7 +63,7 @@ class TileParams:
         if "stairs" in self.kind:
             return "rise", "cm", f"{100 * self.step_rise:.1f}"
         if "slope" in self.kind:
-            return "slope", "tan", f"{self.slope:.2f}"
+            return "slope", "", f"{self.slope:.2f}"                            # tan of the angle
         return ("gap", "m", f"{self.gap_width:.2f}") if self.kind == "gap" else None
 
     def __post_init__(self) -> None:

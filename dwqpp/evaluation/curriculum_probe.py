@@ -98,7 +98,7 @@ def probe_levels(cfg: TrainCfg, model_state: dict, *, kind: str, levels: list[in
 def format_rows(rows: list[dict]) -> list[str]:
     """The printed table: one line per level."""
     m = rows[0]["params"].measure() if rows else None
-    what = "" if m is None else f"{m[0]} [{m[1]}]"
+    what = "" if m is None else f"{m[0]} [{m[1]}]" if m[1] else m[0]
     lines = [f"{'level':>5} {what:>9} {'promoted':>9} {'demoted':>8} {'fell':>6} {'distance [m]':>13} "
              f"{'height gained [m]':>18}"]
     for r in rows:

@@ -37,8 +37,10 @@ def latent_scenarios(seconds: float = 5.0) -> list[S.Scenario]:
             short(S.discrete(), "discrete")]
 
 
-def analyze_latents(cfg: TrainCfg, model_state: dict, *, robots: int, seed: int, out_dir: Path) -> dict:
-    """Run the latent scenarios, write latent_pacmap.png, latent_correlation.png, latent_modulation.png."""
+def analyze_latents(cfg: TrainCfg, model_state: dict, *, robots: int, seed: int, out_dir: Path,
+                    physics: str = "randomized", starts: dict[str, float] | None = None) -> dict:
+    """Run the latent scenarios under ``physics`` from ``starts`` (:func:`~dwqpp.evaluation.runner.run_scenario`),
+    write latent_pacmap.png, latent_correlation.png, latent_modulation.png."""
     if cfg.blind:
         return {"skipped": "blind policy: no exteroceptive latent"}
     policy = checkpoint_policy(cfg, model_state)
@@ -47,7 +49,8 @@ def analyze_latents(cfg: TrainCfg, model_state: dict, *, robots: int, seed: int,
     corr: dict[str, float] = {}
     heat: dict[str, np.ndarray] = {}
     for sc in latent_scenarios():
-        rec = run_scenario(cfg, policy, sc, num_robots=robots, seed=seed, keep_records=True)["records"]
+        rec = run_scenario(cfg, policy, sc, num_robots=robots, seed=seed, keep_records=True, physics=physics,
+                           starts=starts)["records"]
         for k in lat:
             lat[k][sc.name] = alive_samples(rec[k], rec["term"]).numpy()
         c = cross_correlation(torch.as_tensor(lat[keys.Z_P][sc.name]), torch.as_tensor(lat[keys.Z_E][sc.name]))
@@ -78,7 +81,8 @@ def analyze_latents(cfg: TrainCfg, model_state: dict, *, robots: int, seed: int,
     mod = {}
     for s in SCALES:
         with scaled_latents(encoder, dims, s):
-            rec = run_scenario(cfg, policy, stairs, num_robots=robots, seed=seed, keep_records=True)["records"]
+            rec = run_scenario(cfg, policy, stairs, num_robots=robots, seed=seed, keep_records=True,
+                               physics=physics, starts=starts)["records"]
         mod[str(s)] = gait_statistics(rec["foot_h"], rec["foot_contact"], rec["term"], cfg.env.physics.control_dt)
     fig, axes = plt.subplots(1, 2, figsize=(8, 3.2))
     for ax, key in zip(axes, ("swing_height_m", "gait_frequency_hz"), strict=True):

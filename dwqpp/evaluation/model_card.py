@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from dwqpp.evaluation.scenarios import flight_of
+from dwqpp.evaluation.scenarios import LINE_STARTS, describe_starts, flight_of
 
 
 def _sweep(results: dict) -> dict[tuple[float, float], float]:
@@ -95,7 +95,8 @@ def model_card(name: str, *, policy: str, command: str, config: dict, state: dic
               f"The protocol (`eval/report.md`), {first['robots']} robots per scenario, evaluation seed "
               f"{first['seed']}, physics: {', '.join(by_physics)} (randomized: the training's ranges; nominal: the "
               "model's own values)." + (" Weights: " + "; ".join(first["weights"].values()) + "."
-                                        if first.get("weights") else ""), ""]
+                                        if first.get("weights") else "")
+              + " " + describe_starts(first.get("starts", LINE_STARTS)), ""]
     titles = {"stair_sweep": "Stair sweep: success [%]", "locomotion": "Locomotion",
               "ablation": "Policy-performance table (stairs-easy, stairs-hard, discrete)"}
     for set_name in first["sets"]:

@@ -13,7 +13,8 @@ from tqdm import tqdm
 
 from dwqpp.evaluation import scenarios as S
 from dwqpp.evaluation.latent_report import analyze_latents
-from dwqpp.evaluation.runner import checkpoint_policy, protocol_starts, run_scenario
+from dwqpp.evaluation.runner import checkpoint_policy, run_scenario
+from dwqpp.evaluation.scenarios import protocol_starts
 from dwqpp.evaluation.video import ScenarioClip
 from dwqpp.training.config import TrainCfg
 
@@ -71,5 +72,5 @@ def evaluate(loaded: dict[str, tuple[dict, TrainCfg, str]], set_names: list[str]
             sub = latent_dir / f"latent_{name}"
             sub.mkdir(parents=True, exist_ok=True)
             results.setdefault("latent", {})[name] = analyze_latents(cfg, state, robots=min(robots, 64), seed=seed,
-                                                                     out_dir=sub)
+                                                                     out_dir=sub, physics=physics, starts=starts)
     return results

@@ -10,8 +10,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 
-from dwqpp.evaluation.runner import LINE_STARTS, describe_starts
-from dwqpp.evaluation.scenarios import flight_of
+from dwqpp.evaluation.scenarios import LINE_STARTS, describe_starts, flight_of
 
 
 def write_json(results: dict, path: Path) -> None:

@@ -20,7 +20,7 @@ from dwqpp.envs.rotations import yaw_of
 from dwqpp.envs.sensors import SensorCfg
 from dwqpp.envs.terrain import TerrainCfg, single_tile_terrain
 from dwqpp.evaluation import metrics as M
-from dwqpp.evaluation.scenarios import Scenario
+from dwqpp.evaluation.scenarios import Scenario, protocol_starts
 from dwqpp.training.build import make_agent, make_env, quadruped
 from dwqpp.training.config import TrainCfg
 from dwqpp.training.seeding import generator
@@ -33,39 +33,6 @@ Policy = Callable[[TensorDictBase], TensorDictBase]
 # strength, CoM, friction 0.2-1.25), drawn per robot at reset, without the random pushes; "nominal": the model's own
 # values (no payload, nominal gains, no CoM shift, friction 1).
 PHYSICS = ("randomized", "nominal")
-
-# Where the protocol's robots start: on a line across the tile, headings ~ U(-START_YAW, START_YAW) [rad], joints at
-# the default pose + N(0, START_JOINT_NOISE^2) [rad], as the sim-to-sim bridge's runs (recipes/deploy_sim.py). The
-# spread makes the robots of a scenario distinct trials under nominal physics too, where the physics, the sensors and
-# the deterministic policy are otherwise the same for every robot. Results written before the spread have none
-# (``starts`` missing: line starts, heading +x, default pose).
-START_YAW, START_JOINT_NOISE = 0.15, 0.02
-LINE_STARTS = {"yaw": 0.0, "joint_noise": 0.0}
-
-
-def protocol_starts(start_yaw: float = START_YAW, start_joint_noise: float = START_JOINT_NOISE) -> dict[str, float]:
-    """The starts' spread as ``results.json`` records it; raises on a spread outside [0, pi] / [0, 0.5] rad."""
-    if not 0.0 <= start_yaw <= math.pi or not 0.0 <= start_joint_noise <= 0.5:
-        raise ValueError(f"start yaw must be in [0, pi] rad and start joint noise in [0, 0.5] rad, got {start_yaw} "
-                         f"and {start_joint_noise}")
-    return {"yaw": float(start_yaw), "joint_noise": float(start_joint_noise)}
-
-
-def describe_starts(starts: dict[str, float]) -> str:
-    """The reports' sentence for a spread of starts."""
-    if starts == LINE_STARTS:
-        return ("Starts: on a line across the tile, all heading +x in the default pose (under nominal physics the "
-                "robots of a scenario are then near-copies).")
-    return (f"Starts: on a line across the tile, headings ~ U(-{starts['yaw']:g}, {starts['yaw']:g}) rad, joints at "
-            f"the default pose + N(0, {starts['joint_noise']:g}^2) rad.")
-
-
-def starts_of(results: dict) -> dict[str, float]:
-    """The starts a ``results.json`` (one physics', or the combined file's first) was evaluated from."""
-    if "starts" not in results and isinstance(results.get("physics"), dict):
-        results = next(iter(results["physics"].values()), {})
-    return results.get("starts", LINE_STARTS)
-
 
 def checkpoint_policy(cfg: TrainCfg, model_state: dict) -> Policy:
     """The deterministic policy of a checkpoint (latent means, v = v_hat, action = mean), writing its latents."""
@@ -103,7 +70,7 @@ def scenario_env(cfg: TrainCfg, sc: Scenario, num_robots: int, seed: int,
 
     The robots start on a line across the tile, headings ~ U(-``start_yaw``, ``start_yaw``) [rad], joints at the
     default pose + N(0, ``start_joint_noise``^2) [rad]: by default all at heading +x in the default pose; the
-    protocol's spread is :data:`START_YAW`, :data:`START_JOINT_NOISE` (:func:`run_scenario`)."""
+    protocol's spread is ``scenarios.START_YAW``, ``scenarios.START_JOINT_NOISE`` (:func:`run_scenario`)."""
     cmd, randomization = forward_command(sc.vx), protocol_randomization(cfg.env.randomization, physics)
     sensor = cfg.env.sensor if sc.sensor == cfg.env.sensor.kind else _swap_sensor(cfg.env.sensor, sc.sensor)
     env_cfg = dataclasses.replace(cfg.env, num_envs=num_robots, commands=cmd, curriculum=False, max_init_level=0,
@@ -138,8 +105,11 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
     With ``keep_records`` the raw [T, N, ...] records are returned too, with the latents (``z_p``, ``z_e``,
     ``z_pe`` when the policy writes them) and the feet (height above the terrain, contact) for gait analysis.
     ``on_step(base_env, td, t)`` is called at every control step after the policy acted (videos: ``video.py``).
-    ``starts``: the spread of the starts (:func:`protocol_starts`; default the protocol's), when ``env`` is not given.
+    ``starts``: the spread of the starts (:func:`protocol_starts`; default the protocol's); an ``env`` given has its
+    own, so not both.
     """
+    if env is not None and starts is not None:
+        raise ValueError("run_scenario: give env or starts, not both (an env's starts are its spawn settings)")
     starts = protocol_starts() if starts is None else starts
     env = env if env is not None else scenario_env(cfg, sc, num_robots, seed, physics, start_yaw=starts["yaw"],
                                                    start_joint_noise=starts["joint_noise"])

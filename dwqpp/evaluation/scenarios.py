@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 
@@ -9,10 +10,44 @@ from dwqpp.envs.terrain_tiles import TileParams
 
 RUN_MARGIN = 1.2      # a tile's half-width must hold 1.2x the distance at the commanded speed
 
+# Where the protocol's robots start: on a line across the tile, headings ~ U(-START_YAW, START_YAW) [rad], joints at
+# the default pose + N(0, START_JOINT_NOISE^2) [rad], as the sim-to-sim bridge's runs (recipes/deploy_sim.py). The
+# spread makes the robots of a scenario distinct trials under nominal physics too, where the physics, the sensors and
+# the deterministic policy are otherwise the same for every robot. Results written before the spread have none
+# (``starts`` missing: line starts, heading +x, default pose).
+START_YAW, START_JOINT_NOISE = 0.15, 0.02
+LINE_STARTS = {"yaw": 0.0, "joint_noise": 0.0}
+
+
+def protocol_starts(start_yaw: float = START_YAW, start_joint_noise: float = START_JOINT_NOISE) -> dict[str, float]:
+    """The starts' spread as ``results.json`` records it; raises on a spread outside [0, pi] / [0, 0.5] rad."""
+    if not 0.0 <= start_yaw <= math.pi or not 0.0 <= start_joint_noise <= 0.5:
+        raise ValueError(f"start yaw must be in [0, pi] rad and start joint noise in [0, 0.5] rad, got {start_yaw} "
+                         f"and {start_joint_noise}")
+    return {"yaw": float(start_yaw), "joint_noise": float(start_joint_noise)}
+
+
+def describe_starts(starts: dict[str, float]) -> str:
+    """The reports' sentence for a spread of starts."""
+    if starts == LINE_STARTS:
+        return ("Starts: on a line across the tile, all heading +x in the default pose (under nominal physics the "
+                "robots of a scenario are then near-copies).")
+    yaw, noise = starts["yaw"], starts["joint_noise"]
+    return ("Starts: on a line across the tile, " + (f"headings ~ U(-{yaw:g}, {yaw:g}) rad" if yaw else "heading +x")
+            + ", joints at the default pose" + (f" + N(0, {noise:g}^2) rad." if noise else "."))
+
+
+def starts_of(results: dict) -> dict[str, float]:
+    """The starts a ``results.json`` (one physics', or the combined file's first) was evaluated from."""
+    if "starts" not in results and isinstance(results.get("physics"), dict):
+        results = next(iter(results["physics"].values()), {})
+    return results.get("starts", LINE_STARTS)
+
 
 @dataclass(frozen=True, kw_only=True)
 class Scenario:
-    """Robots spawn facing +x at the tile centre (y spread), get vx, hold their heading, and walk for ``seconds``.
+    """Robots spawn on a line across the tile centre heading about +x (the protocol's spread of starts:
+    :data:`START_YAW`), get vx, turn to and hold heading +x, and walk for ``seconds``.
 
     ``goal_x`` is the distance along +x from the spawn line whose crossing counts as success (None: no goal).
     """

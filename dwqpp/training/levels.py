@@ -66,7 +66,7 @@ def level_report(path: Path) -> list[str]:
         hist = Counter(on)
         p = tile_params(cfg, kind, _difficulty(cfg.difficulties, mean)) if on else None
         m = None if p is None else p.measure()
-        at = "" if m is None else f"{m[0]} {m[2]} {m[1]}"                        # "rise 11.4 cm"
+        at = "" if m is None else f"{m[0]} {m[2]} {m[1]}".rstrip()               # "rise 11.4 cm", "slope 0.25"
         lines.append(f"{kind:<14} {len(on):>6} {mean:>10.2f} {at:>12}  "
                      + " ".join(str(hist.get(lv, 0)) for lv in range(len(cfg.difficulties))))
     return lines

@@ -75,7 +75,7 @@ def test_tile_measure_names_what_the_levels_change() -> None:
     cfg = TerrainCfg()
     assert tile_params(replace(cfg, min_step_height=0.07, max_step_height=0.27), "stairs_up", 0.5).measure() == (
         "rise", "cm", "17.0")
-    assert TileParams(kind="slope_down", slope=0.25).measure() == ("slope", "tan", "0.25")
+    assert TileParams(kind="slope_down", slope=0.25).measure() == ("slope", "", "0.25")
     assert TileParams(kind="gap", gap_width=0.3).measure() == ("gap", "m", "0.30")
     assert TileParams(kind="discrete").measure() is None and TileParams(kind="rough").measure() is None
 

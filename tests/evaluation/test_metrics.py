@@ -127,7 +127,7 @@ def test_scenarios_run_under_nominal_or_randomized_physics_as_asked() -> None:
         scenario_env(CFG, sc, num_robots=4, seed=0, physics="ideal")
 
 
-def test_protocol_starts_face_x_at_the_default_pose_and_spread_only_when_asked() -> None:
+def test_scenario_env_starts_face_x_at_the_default_pose_and_spread_only_when_asked() -> None:
     from dwqpp.envs.rotations import yaw_of
     from dwqpp.evaluation.protocol import SETS
 
@@ -151,7 +151,7 @@ def test_the_protocol_spreads_its_starts_and_records_them() -> None:
     asked; starts_of reads a results file's spread back (files written before the spread: line starts). That
     evaluate() writes it: tests/test_seeds.py, on a whole run."""
     from dwqpp.envs.rotations import yaw_of
-    from dwqpp.evaluation.runner import LINE_STARTS, describe_starts, protocol_starts, starts_of
+    from dwqpp.evaluation.scenarios import LINE_STARTS, describe_starts, protocol_starts, starts_of
 
     assert protocol_starts() == {"yaw": 0.15, "joint_noise": 0.02}                 # the sim-to-sim bridge's spread
     with pytest.raises(ValueError, match="start yaw must be in"):
