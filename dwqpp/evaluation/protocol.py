@@ -39,7 +39,7 @@ def evaluate(loaded: dict[str, tuple[dict, TrainCfg, str]], set_names: list[str]
     """Every scenario of the named sets for every checkpoint under ``physics``: the dict of ``results.json``.
 
     ``loaded``: name -> (model state, config, which weights), as :func:`~dwqpp.training.checkpoint.read_policy`
-    returns them. ``starts``: the spread of the robots' starts (:func:`~dwqpp.evaluation.runner.protocol_starts`,
+    returns them. ``starts``: the spread of the robots' starts (:func:`~dwqpp.evaluation.scenarios.protocol_starts`,
     default the protocol's), recorded in the results. ``latent_dir``: also the latent analysis, written there (one
     folder per checkpoint). ``video_dir``: also a clip per checkpoint and scenario of its first ``video_robots``
     robots, side by side (``<name>_<scenario>.mp4``; falls included), listed in ``results["videos"]``.

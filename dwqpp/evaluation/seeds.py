@@ -47,7 +47,7 @@ def seed_table(per_seed: dict[int, dict]) -> dict[str, dict[str, dict]]:
 
 def seeds_markdown(tables: dict[str, dict], title: str, command: str, starts: str = "") -> str:
     """One table per physics: a row per scenario, mean (min-max) over the seeds per metric; ``starts``: the
-    sentence on the robots' starts (:func:`~dwqpp.evaluation.runner.describe_starts`)."""
+    sentence on the robots' starts (:func:`~dwqpp.evaluation.scenarios.describe_starts`)."""
     lines = [f"# {title}", "", f"Command: `{command}`", "", *([starts, ""] if starts else []),
              "Mean (min-max) over the seeds of each scenario's figure; each seed's own report is in its run folder "
              "(`seed*/eval/`).", ""]
