@@ -35,7 +35,7 @@ import numpy as np
 from dwqpp.deploy import Runtime
 from dwqpp.deploy.bridge import COURSES, Bridge, build_model, course
 from dwqpp.evaluation.play_log import log_robot_meshes, log_robot_poses
-from dwqpp.evaluation.scenarios import START_JOINT_NOISE, START_YAW
+from dwqpp.evaluation.scenarios import START_JOINT_NOISE, START_YAW, protocol_starts
 from dwqpp.evaluation.scene_view import BodyPoses
 from dwqpp.training.checkpoint import CheckpointError, read_policy
 from dwqpp.training.export import export
@@ -69,8 +69,10 @@ def main() -> None:
         raise SystemExit(f"--model {a.model} is not a file")
     if not 1 <= a.runs <= 256 or not (a.vx is None or 0.0 < a.vx <= 1.5) or not 0.0 < a.rise <= 0.3:
         raise SystemExit("--runs must be in [1, 256], --vx in (0, 1.5] m/s, --rise in (0, 0.3] m")
-    if not 0.0 <= a.start_yaw <= np.pi or not 0.0 <= a.joint_noise <= 0.5:
-        raise SystemExit("--start-yaw must be in [0, pi] rad and --joint-noise in [0, 0.5] rad")
+    try:                                          # the evaluation protocol's bounds on a spread of starts
+        protocol_starts(a.start_yaw, a.joint_noise)
+    except ValueError:
+        raise SystemExit("--start-yaw must be in [0, pi] rad and --joint-noise in [0, 0.5] rad") from None
     joint_map = json.loads(a.joint_map.read_text()) if a.joint_map else None
     try:
         loaded = [read_policy(c) for c in a.checkpoints]

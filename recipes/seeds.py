@@ -207,8 +207,9 @@ def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: 
             if starts_of(r) == starts:
                 evaluated[s] = r["physics"]
             else:
-                print(f"seed {s}: evaluated from starts {starts_of(r)}, not {starts}; left out of the table until "
-                      "it is evaluated again (finish its run, or run this command again)")
+                print(f"seed {s}: evaluated from other starts ({start_flags(starts_of(r))}, not "
+                      f"{start_flags(starts)}); left out of the table until it is evaluated again (finish its run, or "
+                      "run this command again)")
     if not evaluated:
         print("no seed evaluated yet")
         return
@@ -226,14 +227,16 @@ def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: 
         + "\n" + health_markdown(health)
     base_tables = None
     if baseline is not None:
-        if (other := baseline / "seeds.json").exists() and starts_of(theirs := json.loads(other.read_text())) != starts:
+        other = baseline / "seeds.json"
+        theirs = json.loads(other.read_text()) if other.exists() else None
+        if theirs is None:
+            print(f"--baseline: {other} does not exist yet (no seed of it evaluated); seeds.md has no comparison")
+        elif starts_of(theirs) != starts:
             print(f"--baseline: {other} is now from other starts ({start_flags(starts_of(theirs))}); seeds.md has no "
                   "comparison")
-        elif other.exists():
-            base_tables = json.loads(other.read_text())["tables"]
-            md += "\n" + gap_markdown(tables, base_tables, out_dir.name, baseline.name)
         else:
-            print(f"--baseline: {other} does not exist yet (no seed of it evaluated); seeds.md has no comparison")
+            base_tables = theirs["tables"]
+            md += "\n" + gap_markdown(tables, base_tables, out_dir.name, baseline.name)
     md += "\n" + bar_markdown(tables, base_tables)
     (out_dir / "seeds.md").write_text(md)
     plot_seeds(tables, out_dir / "seeds.png")

@@ -34,6 +34,7 @@ Policy = Callable[[TensorDictBase], TensorDictBase]
 # values (no payload, nominal gains, no CoM shift, friction 1).
 PHYSICS = ("randomized", "nominal")
 
+
 def checkpoint_policy(cfg: TrainCfg, model_state: dict) -> Policy:
     """The deterministic policy of a checkpoint (latent means, v = v_hat, action = mean), writing its latents."""
     agent = make_agent(cfg, seed=cfg.seed)
