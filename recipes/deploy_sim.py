@@ -9,11 +9,12 @@ Each checkpoint is exported (``recipes/export.py``'s files, under ``--out-dir``)
 pose). ``--models``: ``nominal`` (the MJCF with the contract's simulator settings: 5 ms timestep, Newton with the
 training's iterations), ``perturbed`` (trunk mass +20 %, armature x2, friction 0.6, CG solver, 2.5 ms timestep) or
 both. ``--runs`` robots per course start at lateral offsets over +-0.4 m, headings ~ U(-s, s) (``--start-yaw``, 0.15
-rad) and joints at the default pose + N(0, s^2) (``--joint-noise``, 0.02 rad). The courses: ``flat`` (20 s, success
-= no fall), ``stairs`` (10 steps of ``--rise`` and 0.3 m treads, success = the last step within 10 s, as the
-evaluation's flight) and ``slope`` (12 degrees over 3 m, success = 4.5 m within 12 s). Writes ``results.json``,
-``report.md`` and a rerun recording of the first run of each course (``deploy_sim.rrd``: the course boxes, the
-robot's meshes moving with its bodies, the base trajectory, commanded and true forward velocity).
+rad) and joints at the default pose + N(0, s^2) (``--start-joint-noise``, 0.02 rad), the evaluation's flags. The
+courses: ``flat`` (20 s, success = no fall), ``stairs`` (10 steps of ``--rise`` and 0.3 m treads, success = the last
+step within 10 s, as the evaluation's flight) and ``slope`` (12 degrees over 3 m, success = 4.5 m within 12 s).
+Writes ``results.json`` (with the spread as ``starts``), ``report.md`` and a rerun recording of the first run of each
+course (``deploy_sim.rrd``: the course boxes, the robot's meshes moving with its bodies, the base trajectory,
+commanded and true forward velocity).
 
 Beside each nominal stair flight it runs the project env's evaluation of the same flight (``dwqpp.evaluation``,
 nominal physics, as many robots, the same start spread), so the sim-to-sim gap is read from one run
@@ -35,7 +36,7 @@ import numpy as np
 from dwqpp.deploy import Runtime
 from dwqpp.deploy.bridge import COURSES, Bridge, build_model, course
 from dwqpp.evaluation.play_log import log_robot_meshes, log_robot_poses
-from dwqpp.evaluation.scenarios import START_JOINT_NOISE, START_YAW, protocol_starts
+from dwqpp.evaluation.scenarios import add_start_flags, parsed_starts
 from dwqpp.evaluation.scene_view import BodyPoses
 from dwqpp.training.checkpoint import CheckpointError, read_policy
 from dwqpp.training.export import export
@@ -55,9 +56,9 @@ def main() -> None:
     p.add_argument("--runs", type=int, default=16)
     p.add_argument("--vx", type=float, default=None, help="forward command [m/s] (default: flat and slope 0.5, "
                    "stairs 0.6 as the evaluation's flight)")
-    p.add_argument("--start-yaw", type=float, default=START_YAW, help="start headings ~ U(-s, s) [rad]")
-    p.add_argument("--joint-noise", type=float, default=START_JOINT_NOISE,
-                   help="start joints: default pose + N(0, s^2) [rad]")
+    add_start_flags(p)                            # the evaluation's flags and spread
+    p.add_argument("--joint-noise", dest="start_joint_noise", type=float, default=argparse.SUPPRESS,
+                   help=argparse.SUPPRESS)          # the earlier name of --start-joint-noise
     p.add_argument("--no-env-reference", action="store_true",
                    help="skip the project env's run of the nominal stair flight with the same starts")
     p.add_argument("--out-dir", type=Path, default=Path("runs/deploy_sim"))
@@ -69,10 +70,7 @@ def main() -> None:
         raise SystemExit(f"--model {a.model} is not a file")
     if not 1 <= a.runs <= 256 or not (a.vx is None or 0.0 < a.vx <= 1.5) or not 0.0 < a.rise <= 0.3:
         raise SystemExit("--runs must be in [1, 256], --vx in (0, 1.5] m/s, --rise in (0, 0.3] m")
-    try:                                          # the evaluation protocol's bounds on a spread of starts
-        protocol_starts(a.start_yaw, a.joint_noise)
-    except ValueError:
-        raise SystemExit("--start-yaw must be in [0, pi] rad and --joint-noise in [0, 0.5] rad") from None
+    starts = parsed_starts(a)                     # the evaluation protocol's bounds on a spread
     joint_map = json.loads(a.joint_map.read_text()) if a.joint_map else None
     try:
         loaded = [read_policy(c) for c in a.checkpoints]
@@ -84,7 +82,8 @@ def main() -> None:
     rr.init("dwqpp_deploy_sim")
     rr.save(str(a.out_dir / "deploy_sim.rrd"))
     models = ["nominal", "perturbed"] if a.models == "both" else [a.models]
-    results: dict = {"model": str(a.model), "runs": a.runs, "vx": a.vx, "rise": a.rise, "results": {}}
+    results: dict = {"model": str(a.model), "runs": a.runs, "vx": a.vx, "rise": a.rise, "starts": starts,
+                     "results": {}}
     for name, (state, cfg, _) in zip(names, loaded, strict=True):
         rt = Runtime(export(cfg, state, a.out_dir / f"export_{name}")["onnx"].parent)
         for variant in models:
@@ -96,8 +95,8 @@ def main() -> None:
                 yaws = np.random.default_rng(0).uniform(-a.start_yaw, a.start_yaw, a.runs)
                 for i in range(a.runs):
                     y0 = 0.8 * (i / max(a.runs - 1, 1) - 0.5)                 # spread over +-0.4 m
-                    runs.append(bridge.run(c, vx=a.vx, y0=y0, yaw0=float(yaws[i]), joint_noise=a.joint_noise,
-                                           seed=i))
+                    runs.append(bridge.run(c, vx=a.vx, y0=y0, yaw0=float(yaws[i]),
+                                           joint_noise=a.start_joint_noise, seed=i))
                     if i == 0:
                         _log_run(rr, f"{name}/{variant}/{cname}", bridge, c.vx if a.vx is None else a.vx)
                 row = {"success_rate": float(np.mean([r["success"] for r in runs])),
@@ -105,7 +104,7 @@ def main() -> None:
                        "track_err_x": float(np.mean([r["track_err_x"] for r in runs])),
                        "final_x_mean": float(np.mean([r["final_x"] for r in runs])), "per_run": runs}
                 if cname == "stairs" and variant == "nominal" and not a.no_env_reference:
-                    row["env"] = env_reference(state, cfg, a.rise, a.vx, a.runs, a.start_yaw, a.joint_noise)
+                    row["env"] = env_reference(state, cfg, a.rise, a.vx, a.runs, a.start_yaw, a.start_joint_noise)
                 results["results"].setdefault(name, {}).setdefault(variant, {})[cname] = row
                 env = (f"; the env with the same starts: success {100 * row['env']['success_rate']:5.1f} %"
                        if "env" in row else "")
@@ -115,8 +114,8 @@ def main() -> None:
     lines = [f"# Sim-to-sim ({a.model.name}, {a.runs} runs per course)", "",
              "    python recipes/deploy_sim.py " + " ".join(sys.argv[1:]), "",
              f"Starts: lateral offsets over +-0.4 m, headings ~ U(-{a.start_yaw:g}, {a.start_yaw:g}) rad, joints at "
-             f"the default pose + N(0, {a.joint_noise:g}^2) rad. Env: the project env's evaluation of the same flight "
-             "(nominal physics, as many robots, the same start spread).", "",
+             f"the default pose + N(0, {a.start_joint_noise:g}^2) rad. Env: the project env's evaluation of the same "
+             "flight (nominal physics, as many robots, the same start spread).", "",
              "| policy | model | course | success [%] | falls [%] | mean abs(v_x - command) [m/s] | final x [m] "
              "| env success [%] | env distance [m] |",
              "|---|---|---|---|---|---|---|---|---|"]

@@ -36,7 +36,7 @@ import torch  # noqa: E402
 from dwqpp.evaluation.protocol import SETS, evaluate  # noqa: E402
 from dwqpp.evaluation.report import write_combined, write_physics  # noqa: E402
 from dwqpp.evaluation.runner import PHYSICS  # noqa: E402
-from dwqpp.evaluation.scenarios import START_JOINT_NOISE, START_YAW, protocol_starts  # noqa: E402
+from dwqpp.evaluation.scenarios import add_start_flags, parsed_starts  # noqa: E402
 from dwqpp.training.checkpoint import WEIGHTS, WEIGHTS_HELP, read_policy  # noqa: E402
 
 
@@ -51,9 +51,7 @@ def main() -> None:
     p.add_argument("--out-dir", type=Path, default=Path("eval"))
     p.add_argument("--physics", choices=[*PHYSICS, "both"], default="both",
                    help="randomized: the training's physics ranges (no pushes); nominal: the model's values")
-    p.add_argument("--start-yaw", type=float, default=START_YAW, help="start headings ~ U(-s, s) [rad]")
-    p.add_argument("--start-joint-noise", type=float, default=START_JOINT_NOISE,
-                   help="start joints: default pose + N(0, s^2) [rad]")
+    add_start_flags(p)
     p.add_argument("--latent", action="store_true", help="also the latent analysis (PaCMAP, correlation, modulation)")
     p.add_argument("--videos", action="store_true", help="also a clip per checkpoint and scenario (videos/*.mp4, "
                    "linked from report.md): its first --video-robots robots side by side, falls included")
@@ -64,10 +62,7 @@ def main() -> None:
     a = p.parse_args()
     if not 1 <= a.robots <= 4096:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
-    try:
-        starts = protocol_starts(a.start_yaw, a.start_joint_noise)
-    except ValueError as e:
-        raise SystemExit(f"--start-yaw / --start-joint-noise: {e}") from None
+    starts = parsed_starts(a)
     if a.videos and not 1 <= a.video_robots <= min(a.robots, 8):
         raise SystemExit(f"--video-robots must be in [1, min(--robots, 8)], got {a.video_robots}")
     names = a.names or [c.name if c.is_dir() else (c.parent.name or c.stem) for c in a.checkpoints]  # run folders too

@@ -36,7 +36,7 @@ from pathlib import Path
 from dwqpp.evaluation.protocol import SETS, evaluate
 from dwqpp.evaluation.report import write_json, write_outputs
 from dwqpp.evaluation.runner import PHYSICS
-from dwqpp.evaluation.scenarios import START_JOINT_NOISE, START_YAW, describe_starts, protocol_starts, starts_of
+from dwqpp.evaluation.scenarios import add_start_flags, describe_starts, parsed_starts, start_flags, starts_of
 from dwqpp.evaluation.seeds import (
     bar_markdown,
     gap_markdown,
@@ -75,9 +75,7 @@ def main(argv: list[str] | None = None) -> None:
     p.add_argument("--robots", type=int, default=256, help="robots per scenario (the paper: 1,000)")
     p.add_argument("--physics", choices=[*PHYSICS, "both"], default="both")
     p.add_argument("--eval-seed", type=int, default=0, help="the evaluation's seed (the same for every run)")
-    p.add_argument("--start-yaw", type=float, default=START_YAW, help="start headings ~ U(-s, s) [rad]")
-    p.add_argument("--start-joint-noise", type=float, default=START_JOINT_NOISE,
-                   help="start joints: default pose + N(0, s^2) [rad]")
+    add_start_flags(p)
     p.add_argument("--baseline", type=Path, default=None,
                    help="another seeds folder (e.g. the blind recipe's): seeds.md adds a table of the success of both "
                         "and the gap of their means, from its seeds.json")
@@ -91,10 +89,7 @@ def main(argv: list[str] | None = None) -> None:
         raise SystemExit(f"--robots must be in [1, 4096], got {a.robots}")
     if not 1 <= a.jobs <= len(a.seeds):
         raise SystemExit(f"--jobs must be in [1, {len(a.seeds)}] (at least one seed per job), got {a.jobs}")
-    try:
-        a.starts = protocol_starts(a.start_yaw, a.start_joint_noise)
-    except ValueError as e:
-        raise SystemExit(f"--start-yaw / --start-joint-noise: {e}") from None
+    a.starts = parsed_starts(a)
     if a.baseline is not None and not a.baseline.is_dir():
         raise SystemExit(f"--baseline {a.baseline} is not a folder; give the --out-dir of another recipes/seeds.py run")
     if a.baseline is not None and (other := a.baseline / "seeds.json").exists() and \
@@ -188,11 +183,6 @@ def evaluate_seed(run: Path, name: str, a: argparse.Namespace, physics: list[str
         both[ph] = evaluate(loaded, a.sets, robots=a.robots, seed=a.eval_seed, physics=ph, starts=a.starts) \
             | {"iteration": iteration}
     write_outputs(both, out, command, meta={"iteration": iteration})
-
-
-def start_flags(starts: dict[str, float]) -> str:
-    """A spread of starts as this recipe's flags."""
-    return f"--start-yaw {starts['yaw']:g} --start-joint-noise {starts['joint_noise']:g}"
 
 
 def write_summary(out_dir: Path, seeds: list[int], physics: list[str], command: str, starts: dict[str, float],

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import math
 import re
 from dataclasses import dataclass
@@ -25,6 +26,26 @@ def protocol_starts(start_yaw: float = START_YAW, start_joint_noise: float = STA
         raise ValueError(f"start yaw must be in [0, pi] rad and start joint noise in [0, 0.5] rad, got {start_yaw} "
                          f"and {start_joint_noise}")
     return {"yaw": float(start_yaw), "joint_noise": float(start_joint_noise)}
+
+
+def add_start_flags(parser: argparse.ArgumentParser) -> None:
+    """``--start-yaw`` and ``--start-joint-noise`` (the protocol's spread by default), for the recipes that evaluate."""
+    parser.add_argument("--start-yaw", type=float, default=START_YAW, help="start headings ~ U(-s, s) [rad]")
+    parser.add_argument("--start-joint-noise", type=float, default=START_JOINT_NOISE,
+                        help="start joints: default pose + N(0, s^2) [rad]")
+
+
+def parsed_starts(args: argparse.Namespace) -> dict[str, float]:
+    """:func:`protocol_starts` of the flags of :func:`add_start_flags`; a spread out of bounds exits naming them."""
+    try:
+        return protocol_starts(args.start_yaw, args.start_joint_noise)
+    except ValueError as e:
+        raise SystemExit(f"--start-yaw / --start-joint-noise: {e}") from None
+
+
+def start_flags(starts: dict[str, float]) -> str:
+    """A spread of starts as the flags of :func:`add_start_flags`."""
+    return f"--start-yaw {starts['yaw']:g} --start-joint-noise {starts['joint_noise']:g}"
 
 
 def describe_starts(starts: dict[str, float]) -> str:

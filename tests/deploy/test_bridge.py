@@ -61,10 +61,13 @@ def test_a_joint_map_that_does_not_fit_is_refused(exports) -> None:
 def test_deploy_sim_recipe_writes_results_report_and_recording(tmp_path) -> None:
     env = dict(os.environ, RERUN_ANALYTICS="0")
     done = subprocess.run([sys.executable, "recipes/deploy_sim.py", "checkpoints/dreamwaq_blind", "--runs", "1",
-                           "--models", "nominal", "--courses", "stairs", "--out-dir", str(tmp_path)], cwd=ROOT, env=env,
+                           "--models", "nominal", "--courses", "stairs", "--out-dir", str(tmp_path),
+                           "--joint-noise", "0.01"], cwd=ROOT, env=env,     # the earlier name of --start-joint-noise
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr[-3000:]
-    res = json.loads((tmp_path / "results.json").read_text())["results"]["dreamwaq_blind"]["nominal"]["stairs"]
+    written = json.loads((tmp_path / "results.json").read_text())
+    assert written["starts"] == {"yaw": 0.15, "joint_noise": 0.01}                   # the spread it ran
+    res = written["results"]["dreamwaq_blind"]["nominal"]["stairs"]
     assert set(res) >= {"success_rate", "fall_rate", "track_err_x", "final_x_mean"} and len(res["per_run"]) == 1
     assert set(res["env"]) == {"success_rate", "fall_rate", "distance_mean"}         # the env's run of the flight
     row = next(line for line in (tmp_path / "report.md").read_text().splitlines() if "| stairs |" in line)

@@ -172,3 +172,19 @@ def test_the_protocol_spreads_its_starts_and_records_them() -> None:
     assert starts_of({"physics": {"nominal": {"robots": 2}}}) == LINE_STARTS                 # written before the spread
     assert starts_of({"physics": {"nominal": {"starts": protocol_starts()}}}) == protocol_starts()
     assert starts_of({"robots": 2, "starts": LINE_STARTS, "physics": "nominal"}) == LINE_STARTS
+
+
+def test_the_recipes_start_flags_default_to_the_protocol_and_refuse_a_spread_out_of_bounds() -> None:
+    """add_start_flags / parsed_starts / start_flags: what recipes/evaluate.py, seeds.py and deploy_sim.py share."""
+    import argparse
+
+    from dwqpp.evaluation.scenarios import add_start_flags, parsed_starts, protocol_starts, start_flags
+
+    p = argparse.ArgumentParser()
+    add_start_flags(p)
+    assert parsed_starts(p.parse_args([])) == protocol_starts()
+    line = parsed_starts(p.parse_args(["--start-yaw", "0", "--start-joint-noise", "0"]))
+    assert line == {"yaw": 0.0, "joint_noise": 0.0} and start_flags(line) == "--start-yaw 0 --start-joint-noise 0"
+    assert p.parse_args(start_flags(protocol_starts()).split()).start_yaw == 0.15           # the flags parse back
+    with pytest.raises(SystemExit, match="--start-yaw / --start-joint-noise: start yaw must be in"):
+        parsed_starts(p.parse_args(["--start-yaw", "4"]))
