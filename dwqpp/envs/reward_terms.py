@@ -18,6 +18,7 @@ from torch import Tensor
 
 from dwqpp.envs import rewards as R
 from dwqpp.envs.observations import all_finite
+from dwqpp.envs.rotations import yaw_of
 
 
 @dataclass(eq=False)
@@ -37,6 +38,7 @@ class RewardInputs:
     actions: Tensor              # [N, A] a_t (clamped)
     last_actions: Tensor         # [N, A] a_{t-1}
     last_actions2: Tensor        # [N, A] a_{t-2}
+    contact: Tensor              # [N, 4] bool, foot touching the terrain
     calf: Tensor                 # [N, 4] bool, calf touching the terrain
     thigh: Tensor                # [N, 4] bool, thigh touching the terrain
     air_time: Tensor             # [N, 4] [s] since each foot left the ground
@@ -60,6 +62,12 @@ class RewardInputs:
     def moving(self) -> Tensor:
         """[N] bool, commanded to walk (||v^cmd_xy|| > 0.1 m/s)."""
         return self.commands[:, :2].norm(dim=-1) > 0.1
+
+    @cached_property
+    def heading_xy(self) -> Tensor:
+        """[N, 2] unit vector of the base's heading on the ground plane."""
+        yaw = yaw_of(self.qpos[:, 3:7])
+        return torch.stack((yaw.cos(), yaw.sin()), -1)
 
     def foot_height(self, lookahead: float) -> Tensor:
         """[N, 4] foot heights for the clearance term (R.foot_clearance_height)."""
@@ -86,6 +94,8 @@ REWARD_TERMS: dict[str, RewardTerm] = {
     "collision": lambda x, c: R.cost_collision((x.calf.sum(-1) + x.thigh.sum(-1)).float()),
     "feet_air_time": lambda x, c: R.reward_feet_air_time(x.air_time_at_touchdown, x.first_contact, x.moving),
     "feet_air_excess": lambda x, c: R.cost_feet_air_excess(x.air_time, x.moving, c.feet_air_limit),
+    "feet_stub": lambda x, c: R.cost_feet_stub(R.feet_at_riser(x.feet, x.contact, x.heading_xy, x.terrain_height,
+                                                                c.feet_stub_reach)),
     "style_joint_torque": lambda x, c: R.cost_joint_torque(x.tau),
     "style_joint_vel": lambda x, c: R.cost_joint_vel(x.qd),
     "style_joint_acc": lambda x, c: R.cost_joint_acc(x.qdd),

@@ -156,8 +156,27 @@ def cost_collision(count: Tensor) -> Tensor:
     return count
 
 
+def feet_at_riser(feet: Tensor, contact: Tensor, heading_xy: Tensor, height: Callable[[Tensor], Tensor],
+                  reach: float) -> Tensor:
+    """Feet on the ground with the terrain ``reach`` ahead of them, along the base's heading, above their centre: a
+    toe at a riser taller than the foot's radius. feet [N, F, 3] (foot centres), contact [N, F] bool, heading_xy
+    [N, 2] unit vectors, ``height`` maps xy [..., 2] -> [...] (the env's exact terrain height) -> [N, F] bool.
+
+    How a stalled robot stands on a flight it cannot climb (docs/experiments.md, "Where are the feet of a stalled
+    robot?"): a toe pressed against the next riser, which a foot placed mid-tread does not touch.
+    """
+    ahead = feet[..., :2] + reach * heading_xy[:, None, :]                             # [N, F, 2]
+    return contact & (height(ahead) > feet[..., 2])
+
+
+def cost_feet_stub(at_riser: Tensor) -> Tensor:
+    """Number of feet on the ground at a riser (:func:`feet_at_riser`; not in DreamWaQ, legged_gym's feet_stumble
+    read from the terrain instead of contact forces). [N, F] bool -> [N]."""
+    return at_riser.sum(-1).float()
+
+
 _SETTINGS = ("foot_clearance_target", "foot_clearance_lookahead", "foot_clearance_speed_cap",
-             "feet_air_limit", "only_positive")                                    # RewardCfg fields, not weights
+             "feet_air_limit", "feet_stub_reach", "only_positive")                  # RewardCfg fields, not weights
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -182,6 +201,7 @@ class RewardCfg:
     termination: float = 0.0
     feet_air_time: float = 0.0                   # legged_gym's stepping reward, not in DreamWaQ's table
     feet_air_excess: float = 0.0                 # cost_feet_air_excess: a foot held up too long (not in DreamWaQ)
+    feet_stub: float = 0.0                       # cost_feet_stub: a foot on the ground at a riser (not in DreamWaQ)
     # reward curriculum (Eq. 15): initial weights w_0 of the annealed style terms (paper Table: initial weight)
     style_joint_torque: float = -5e-6
     style_joint_vel: float = -6e-6
@@ -195,6 +215,7 @@ class RewardCfg:
     # > 0: the clearance cost's foot-speed factor is capped here [m/s] (0 = DreamWaQ's, proportional to the speed)
     foot_clearance_speed_cap: float = 0.0
     feet_air_limit: float = 0.5                  # [s] air time past which feet_air_excess charges
+    feet_stub_reach: float = 0.04                # [m] ahead of a foot's centre where feet_stub looks for a riser
     # clip the total at 0 (legged_gym default): with negative totals and terminations, falling early would pay
     only_positive: bool = True
 
@@ -216,6 +237,8 @@ class RewardCfg:
                              f"got {self.foot_clearance_speed_cap}")
         if not (0.0 < self.feet_air_limit <= 5.0):
             raise ValueError(f"feet_air_limit must be in (0, 5] s, got {self.feet_air_limit}")
+        if not (0.0 < self.feet_stub_reach <= 0.2):
+            raise ValueError(f"feet_stub_reach must be in (0, 0.2] m, got {self.feet_stub_reach}")
 
     @property
     def term_names(self) -> tuple[str, ...]:

@@ -191,7 +191,7 @@ class LocomotionTask:
         reward = self.rewards(RewardInputs(
             commands=self.commands, v=v, omega=omega, g=g, qd=qd, last_qd=self.last_qd, tau=ph.sim.actuator_force(),
             qpos=qpos, feet=feet, foot_vel=foot_vel, actions=self.actions, last_actions=self.last_actions,
-            last_actions2=self.last_actions2, calf=calf, thigh=thigh, air_time=self.air_time,
+            last_actions2=self.last_actions2, contact=contact, calf=calf, thigh=thigh, air_time=self.air_time,
             air_time_at_touchdown=at_touchdown, first_contact=first, terrain_height=ph.terrain_height, dt=self.dt,
             nominal_height=cfg.robot.nominal_height))
         if cfg.rewards.only_positive:

@@ -69,8 +69,9 @@ def markdown(results: dict, command: str) -> str:
         lines.append("")
         if any("est_err_xyz" in results["checkpoints"][n][s] for n in names for s in scenarios):
             lines += ["| checkpoint | scenario | tracking err [m/s] | estimator err v_x | v_y | v_z | recon err [m] "
-                      "| box-slot overflow [%] | goal time, median [s] | stalled on the course [%] |",
-                      "|---|---|---|---|---|---|---|---|---|---|"]
+                      "| box-slot overflow [%] | goal time, median [s] | stalled on the course [%] "
+                      "| stalled with a foot at a riser [%] |",
+                      "|---|---|---|---|---|---|---|---|---|---|---|"]
             for n in names:
                 for s in scenarios:
                     r = results["checkpoints"][n][s]
@@ -78,10 +79,19 @@ def markdown(results: dict, command: str) -> str:
                     over = 100 * r.get("box_overflow_rate", float("nan"))      # absent in results of older versions
                     goal = f"{r['goal_time_median']:.2f}" if "goal_time_median" in r else "–"   # inf: < half arrive
                     stall = f"{100 * r['stall_share_mean']:.1f}" if "stall_share_mean" in r else "–"
+                    riser = _riser_cell(r.get("stalled_at_riser_mean"), r.get("stalled_at_riser_feet"))
                     lines.append(f"| {n} | {s} | {r['track_err_mean']:.3f} | {e[0]:.3f} | {e[1]:.3f} | {e[2]:.3f} | "
-                                 f"{r['recon_err_mean']:.3f} | {over:.1f} | {goal} | {stall} |")
+                                 f"{r['recon_err_mean']:.3f} | {over:.1f} | {goal} | {stall} | {riser} |")
             lines.append("")
     return "\n".join(lines)
+
+
+def _riser_cell(share: float | None, feet: list[float] | None) -> str:
+    """Mean share of the stalled steps with a foot at a riser, and the foot that is there most (FL, FR, RL, RR)."""
+    if share is None or share != share or feet is None:          # absent (no goal, older results) or nan (no stall)
+        return "–"
+    most = max(range(4), key=lambda f: feet[f])
+    return f"{100 * share:.1f} ({('FL', 'FR', 'RL', 'RR')[most]} {100 * feet[most]:.0f})"
 
 
 def plot_success_vs_rise(results: dict, sweep: str, path: Path) -> None:

@@ -13,6 +13,7 @@ from torchrl.envs import TransformedEnv
 
 from dwqpp import keys
 from dwqpp.envs import layout
+from dwqpp.envs import rewards as R
 from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.quadruped import QuadrupedEnv
 from dwqpp.envs.randomization import RandomizationCfg
@@ -123,7 +124,8 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
     steps = round(sc.seconds / base.dt)
     rec: dict[str, list[torch.Tensor]] = {k: [] for k in ("x", "term", "cmd", "v", keys.V_HAT, "calf", "dist", "h",
                                                            keys.H_HAT, keys.Z_P, keys.Z_E, keys.Z_PE, "foot_h",
-                                                           "overflow", "foot_contact")}
+                                                           "overflow", "foot_contact", "at_riser")}
+    reach = cfg.env.rewards.feet_stub_reach
     for t in range(steps):
         hold_heading(base)
         td = policy(td)
@@ -135,10 +137,14 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
                     rec[k].append(td[k].clone())
         td = env.step(td)
         nxt = td["next"]
+        feet = base.sim.site_pos()[:, base.index.foot_sites]                            # [N, 4, 3]
+        contact = base.sim.sensordata()[:, base.index.sensor_foot] > 0                  # [N, 4]
+        yaw = yaw_of(base.sim.qpos()[:, 3:7])
+        rec["at_riser"].append(R.feet_at_riser(feet, contact, torch.stack((yaw.cos(), yaw.sin()), -1),
+                                               base.terrain_height, reach))             # [N, 4] toes at a riser
         if keep_records:
-            feet = base.sim.site_pos()[:, base.index.foot_sites]                        # [N, 4, 3]
             rec["foot_h"].append(feet[..., 2] - base.terrain_height(feet[..., :2]))
-            rec["foot_contact"].append(base.sim.sensordata()[:, base.index.sensor_foot] > 0)
+            rec["foot_contact"].append(contact)
         rec["x"].append(base.sim.qpos()[:, 0] - x0)
         rec["term"].append(nxt["terminated"][:, 0].clone())
         rec["cmd"].append(nxt[layout.COMMAND_KEY][:, :2].clone())
@@ -181,6 +187,8 @@ def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
         out["goal_time"] = M.goal_time(r["x"], term, sc.goal_x, dt)                # [N] s, inf: never
         course_from = sc.tile.start_offset if sc.tile.kind in ("linear_stairs", "ramp") else 0.0   # first edge [m]
         out["stall_share"] = M.stall_share(r["v"][..., 0], r["x"], term, course_from, sc.goal_x)
+        out["stalled_at_riser"], at_riser_feet = M.stalled_at_riser(r["at_riser"], r["v"][..., 0], r["x"], term,
+                                                                    course_from, sc.goal_x)
     else:
         out["success"] = ~out["fell"]
     summary = {
@@ -199,4 +207,6 @@ def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
         t = out["goal_time"]
         summary["goal_time_median"] = float(t.median())       # over all robots: inf when fewer than half arrive
         summary["stall_share_mean"] = float(out["stall_share"].nanmean())
+        summary["stalled_at_riser_mean"] = float(out["stalled_at_riser"].nanmean())     # nan: none stalled
+        summary["stalled_at_riser_feet"] = [float(v) for v in at_riser_feet]            # FL, FR, RL, RR, pooled
     return {"per_robot": out, "summary": summary}

@@ -19,7 +19,8 @@ def inputs(n: int = 2) -> RewardInputs:
         commands=torch.tensor([[1.0, 0.0, 0.0]] * n), v=z(n, 3), omega=z(n, 3), g=torch.tensor([[0.0, 0.0, -1.0]] * n),
         qd=torch.ones(n, 12), last_qd=z(n, 12), tau=torch.full((n, 12), 2.0), qpos=z(n, 19), feet=z(n, 4, 3),
         foot_vel=z(n, 4, 3), actions=z(n, 12), last_actions=z(n, 12), last_actions2=z(n, 12),
-        calf=z(n, 4, dtype=torch.bool), thigh=z(n, 4, dtype=torch.bool), air_time=z(n, 4),
+        contact=z(n, 4, dtype=torch.bool), calf=z(n, 4, dtype=torch.bool), thigh=z(n, 4, dtype=torch.bool),
+        air_time=z(n, 4),
         air_time_at_touchdown=z(n, 4), first_contact=z(n, 4, dtype=torch.bool),
         terrain_height=lambda xy: torch.zeros(xy.shape[:-1]), dt=0.02, nominal_height=0.3)
 

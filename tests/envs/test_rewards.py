@@ -148,3 +148,47 @@ def test_reward_cfg_rejects_a_feet_air_limit_out_of_range_by_name():
         R.RewardCfg(feet_air_excess=1.0)                                               # a cost: weight <= 0
     assert "feet_air_limit" not in R.RewardCfg().term_names                         # a setting, not a weight
     assert "feet_air_excess" in R.RewardCfg().term_names
+
+
+def test_feet_at_riser_and_the_stub_cost_hand_computed():
+    """A 15 cm step at x = 1.0 m; foot centres 2.3 cm up (a sphere of that radius on the ground); reach 4 cm."""
+    ground = lambda xy: torch.where(xy[..., 0] >= 1.0, 0.15, 0.0)                      # noqa: E731  step at 1.0 m
+    feet = torch.tensor([[[0.97, 0.0, 0.023],       # toe at the riser: terrain 4 cm ahead (x = 1.01) is 15 cm up
+                          [0.80, 0.0, 0.023],       # mid-tread: flat 4 cm ahead
+                          [0.97, 0.0, 0.20],        # in the air above the step's top: ahead 0.15 < 0.20
+                          [0.97, 0.0, 0.023]]])     # at the riser but in the air (contact False)
+    contact = torch.tensor([[True, True, True, False]])
+    east = torch.tensor([[1.0, 0.0]])                                                  # heading +x
+    at = R.feet_at_riser(feet, contact, east, ground, reach=0.04)
+    assert at.tolist() == [[True, False, False, False]]
+    assert torch.equal(R.cost_feet_stub(at), torch.tensor([1.0]))
+    west = torch.tensor([[-1.0, 0.0]])                                                 # facing away from the step
+    assert not R.feet_at_riser(feet, contact, west, ground, reach=0.04).any()
+    low = lambda xy: torch.where(xy[..., 0] >= 1.0, 0.02, 0.0)                         # noqa: E731  below the radius
+    assert not R.feet_at_riser(feet, contact, east, low, reach=0.04).any()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10_000), reach=st.floats(0.005, 0.2), slope=st.floats(-0.2, 0.2))
+def test_no_foot_on_a_plane_flatter_than_its_radius_over_the_reach_is_at_a_riser(seed, reach, slope):
+    """On a plane z = slope * x every grounded foot centre sits 2.3 cm above it: the plane rises slope * reach <=
+    0.04 m over the reach, more than the radius only where |slope| * reach > 0.023."""
+    g = torch.Generator().manual_seed(seed)
+    xy = torch.rand(8, 4, 2, generator=g) * 4.0                                        # [N, 4, 2]
+    plane = lambda p: slope * p[..., 0]                                                # noqa: E731
+    feet = torch.cat([xy, (plane(xy) + 0.023)[..., None]], -1)                         # [N, 4, 3]
+    yaw = torch.rand(8, generator=g) * 6.283
+    heading = torch.stack((yaw.cos(), yaw.sin()), -1)                                  # [N, 2]
+    at = R.feet_at_riser(feet, torch.ones(8, 4, dtype=torch.bool), heading, plane, reach)
+    rise = slope * reach * heading[:, 0]                                               # [N] along each heading
+    clear = (rise - 0.023).abs() > 1e-5                                                # off the float boundary
+    assert torch.equal(at[clear], (rise > 0.023)[:, None].expand(8, 4)[clear])
+    assert not R.feet_at_riser(feet, torch.zeros(8, 4, dtype=torch.bool), heading, plane, reach).any()
+
+
+def test_reward_cfg_rejects_a_stub_reach_out_of_range_by_name():
+    with pytest.raises(ValueError, match="feet_stub_reach"):
+        R.RewardCfg(feet_stub_reach=0.0)
+    with pytest.raises(ValueError, match="feet_stub"):
+        R.RewardCfg(feet_stub=1.0)                                                     # a cost: weight <= 0
+    assert "feet_stub_reach" not in R.RewardCfg().term_names and "feet_stub" in R.RewardCfg().term_names

@@ -47,6 +47,21 @@ def test_goal_time_and_stall_share_hand_cases() -> None:
     assert share[:2].tolist() == [0.5, 1.0] and share[2].isnan()
 
 
+def test_stalled_at_riser_hand_case() -> None:
+    """The stall_share case's records, two feet: robot 0 stalls at t = 2 with foot 1 at a riser, robot 1 stalls at
+    t = 1 (its fall step) with no foot at one, robot 2 never reaches the course."""
+    term = torch.tensor([[0, 0, 0], [0, 1, 0], [0, 1, 0], [0, 0, 0]], dtype=torch.bool)   # [T=4, N=3]
+    x = torch.tensor([[0.0, 0.0, 0.0], [1.0, 2.0, 0.5], [2.0, 2.0, 0.5], [3.0, 3.0, 0.5]])
+    v = torch.tensor([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.05, 0.0, 0.0], [1.0, 0.0, 0.0]])
+    at = torch.zeros(4, 3, 2, dtype=torch.bool)                                        # [T, N, F]
+    at[2, 0, 1] = True                                                                 # robot 0's stalled step
+    at[1, 0, 0] = True                                                                 # robot 0 moving: not counted
+    at[0, 1, 0] = True                                                                 # before the course
+    per_robot, per_foot = M.stalled_at_riser(at, v, x, term, x_from=1.0, x_to=3.0)
+    assert per_robot[:2].tolist() == [1.0, 0.0] and per_robot[2].isnan()
+    assert per_foot.tolist() == [0.0, 0.5]                                             # 1 of the 2 stalled steps
+
+
 def test_goal_time_agrees_with_success() -> None:
     """Property: reached_goal within k steps <=> goal_time <= k * dt, on random records."""
     g = torch.Generator().manual_seed(0)
