@@ -18,7 +18,6 @@ from torch import Tensor
 
 from dwqpp.envs import rewards as R
 from dwqpp.envs.observations import all_finite
-from dwqpp.envs.rotations import yaw_of
 
 
 @dataclass(eq=False)
@@ -38,7 +37,7 @@ class RewardInputs:
     actions: Tensor              # [N, A] a_t (clamped)
     last_actions: Tensor         # [N, A] a_{t-1}
     last_actions2: Tensor        # [N, A] a_{t-2}
-    contact: Tensor              # [N, 4] bool, foot touching the terrain
+    contact: Tensor              # [N, 4] bool, foot touching the terrain (its touch sensor)
     calf: Tensor                 # [N, 4] bool, calf touching the terrain
     thigh: Tensor                # [N, 4] bool, thigh touching the terrain
     air_time: Tensor             # [N, 4] [s] since each foot left the ground
@@ -66,8 +65,7 @@ class RewardInputs:
     @cached_property
     def heading_xy(self) -> Tensor:
         """[N, 2] unit vector of the base's heading on the ground plane."""
-        yaw = yaw_of(self.qpos[:, 3:7])
-        return torch.stack((yaw.cos(), yaw.sin()), -1)
+        return R.heading_xy(self.qpos[:, 3:7])
 
     def foot_height(self, lookahead: float) -> Tensor:
         """[N, 4] foot heights for the clearance term (R.foot_clearance_height)."""

@@ -14,6 +14,8 @@ from dataclasses import dataclass, fields
 import torch
 from torch import Tensor
 
+from dwqpp.envs.rotations import yaw_of
+
 
 def reward_lin_vel_tracking(cmd_xy: Tensor, v_xy: Tensor) -> Tensor:
     """exp(-4 ||v^cmd_xy - v_xy||^2). [N, 2] x2 -> [N]."""
@@ -156,22 +158,35 @@ def cost_collision(count: Tensor) -> Tensor:
     return count
 
 
-def feet_at_riser(feet: Tensor, contact: Tensor, heading_xy: Tensor, height: Callable[[Tensor], Tensor],
-                  reach: float) -> Tensor:
-    """Feet on the ground with the terrain ``reach`` ahead of them, along the base's heading, above their centre: a
-    toe at a riser taller than the foot's radius. feet [N, F, 3] (foot centres), contact [N, F] bool, heading_xy
-    [N, 2] unit vectors, ``height`` maps xy [..., 2] -> [...] (the env's exact terrain height) -> [N, F] bool.
+RISER_REACH = 0.04    # [m] ahead of a foot's centre where feet_at_riser looks (RewardCfg's and the evaluation's)
+
+
+def heading_xy(quat: Tensor) -> Tensor:
+    """Unit vector of the base's heading on the ground plane. quat [N, 4] (w, x, y, z) -> [N, 2]."""
+    yaw = yaw_of(quat)
+    return torch.stack((yaw.cos(), yaw.sin()), -1)
+
+
+def feet_at_riser(feet: Tensor, contact: Tensor, heading: Tensor, height: Callable[[Tensor], Tensor],
+                  reach: float = RISER_REACH) -> Tensor:
+    """Feet touching the terrain with the terrain ``reach`` ahead of them, along the base's heading, above their
+    centre: a toe at a riser taller than the foot's radius. feet [N, F, 3] (foot centres), contact [N, F] bool,
+    heading [N, 2] unit vectors (:func:`heading_xy`), ``height`` maps xy [..., 2] -> [...] (the env's exact terrain
+    height) -> [N, F] bool.
 
     How a stalled robot stands on a flight it cannot climb (docs/experiments.md, "Where are the feet of a stalled
-    robot?"): a toe pressed against the next riser, which a foot placed mid-tread does not touch.
+    robot?"): a toe pressed against the next riser, which a foot placed mid-tread does not touch. The test also
+    holds for a swinging toe that touches a riser and, on the steepest patches of the roughest terrain, for a foot
+    below a bump more than its radius higher within the reach.
     """
-    ahead = feet[..., :2] + reach * heading_xy[:, None, :]                             # [N, F, 2]
+    ahead = feet[..., :2] + reach * heading[:, None, :]                                # [N, F, 2]
     return contact & (height(ahead) > feet[..., 2])
 
 
 def cost_feet_stub(at_riser: Tensor) -> Tensor:
-    """Number of feet on the ground at a riser (:func:`feet_at_riser`; not in DreamWaQ, legged_gym's feet_stumble
-    read from the terrain instead of contact forces). [N, F] bool -> [N]."""
+    """Number of feet touching the terrain at a riser (:func:`feet_at_riser`; not in DreamWaQ; legged_gym's
+    feet_stumble, one flag per robot from the contact forces, here a count of feet from the terrain). [N, F] bool ->
+    [N]."""
     return at_riser.sum(-1).float()
 
 
@@ -201,7 +216,7 @@ class RewardCfg:
     termination: float = 0.0
     feet_air_time: float = 0.0                   # legged_gym's stepping reward, not in DreamWaQ's table
     feet_air_excess: float = 0.0                 # cost_feet_air_excess: a foot held up too long (not in DreamWaQ)
-    feet_stub: float = 0.0                       # cost_feet_stub: a foot on the ground at a riser (not in DreamWaQ)
+    feet_stub: float = 0.0                       # cost_feet_stub: a toe touching a riser (not in DreamWaQ)
     # reward curriculum (Eq. 15): initial weights w_0 of the annealed style terms (paper Table: initial weight)
     style_joint_torque: float = -5e-6
     style_joint_vel: float = -6e-6
@@ -215,7 +230,7 @@ class RewardCfg:
     # > 0: the clearance cost's foot-speed factor is capped here [m/s] (0 = DreamWaQ's, proportional to the speed)
     foot_clearance_speed_cap: float = 0.0
     feet_air_limit: float = 0.5                  # [s] air time past which feet_air_excess charges
-    feet_stub_reach: float = 0.04                # [m] ahead of a foot's centre where feet_stub looks for a riser
+    feet_stub_reach: float = RISER_REACH         # [m] ahead of a foot's centre where feet_stub looks for a riser
     # clip the total at 0 (legged_gym default): with negative totals and terminations, falling early would pay
     only_positive: bool = True
 

@@ -65,19 +65,18 @@ def stall_share(v_x: Tensor, progress_x: Tensor, terminated: Tensor, x_from: flo
 
 def stalled_at_riser(at_riser: Tensor, v_x: Tensor, progress_x: Tensor, terminated: Tensor, x_from: float,
                      x_to: float, threshold: float = 0.1) -> tuple[Tensor, Tensor]:
-    """How the robots stand when they stall on the course (:func:`stall_share`'s steps): with a foot on the ground
-    at a riser (dwqpp.envs.rewards.feet_at_riser), or not.
+    """How each robot stands when it stalls on the course (:func:`stall_share`'s steps): the share of its stalled
+    steps with any foot at a riser (dwqpp.envs.rewards.feet_at_riser), and with each foot there.
 
-    at_riser [T, N, F] bool, v_x, progress_x, terminated [T, N] -> (share of each robot's stalled steps with any foot
-    at a riser [N], nan for robots that never stalled there; the share of all robots' stalled steps with each foot at
-    a riser [F], pooled).
+    at_riser [T, N, F] bool, v_x, progress_x, terminated [T, N] -> ([N], [N, F]); nan for robots that never stalled
+    on the course. A step with two feet at a riser counts once in the first, once per foot in the second.
     """
     stalled = on_course(progress_x, terminated, x_from, x_to) & (v_x < threshold)      # [T, N]
-    n = stalled.sum(0)                                                                  # [N]
-    hit = (stalled & at_riser.any(-1)).sum(0)
-    per_robot = torch.where(n > 0, hit.float() / n.clamp(min=1), torch.full(n.shape, torch.nan))
-    per_foot = (stalled[..., None] & at_riser).sum((0, 1)).float() / max(int(n.sum()), 1)   # [F]
-    return per_robot, per_foot
+    n = stalled.sum(0).float()                                                          # [N]
+    share_any = (stalled & at_riser.any(-1)).sum(0) / n.clamp(min=1)
+    share_feet = (stalled[..., None] & at_riser).sum(0) / n.clamp(min=1)[:, None]       # [N, F]
+    none = n == 0
+    return share_any.masked_fill(none, torch.nan), share_feet.masked_fill(none[:, None], torch.nan)
 
 
 def value_at_end(x: Tensor, terminated: Tensor) -> Tensor:

@@ -31,7 +31,10 @@ def markdown(results: dict, command: str) -> str:
              "1 rad. Distance: from the spawn point at the end or at the fall. Calf collisions: contact onsets of "
              "the 4 calves. Tracking error: mean ||v_cmd - v||_xy while alive. Goal time: median over all robots "
              "of the seconds to the goal line (inf when fewer than half reach it). Stalled: the share of the steps "
-             "on the course (first riser to goal line) spent below 0.1 m/s forward. Bold: best per column.", ""]
+             "on the course (first riser to goal line) spent below 0.1 m/s forward; with a foot at a riser: the mean "
+             "over robots of the share of those steps with a foot touching the terrain whose height 4 cm ahead of "
+             "the foot's centre, along the heading, is above the centre (in brackets the foot there most, FL, FR, "
+             "RL or RR, and its share). Bold: best per column.", ""]
     if "physics" in results:
         lines += [f"Physics: **{results['physics']}**" + (
             " (the training's randomization ranges, drawn per robot: payload, PD gains, motor strength, CoM shift, "
@@ -91,7 +94,8 @@ def _riser_cell(share: float | None, feet: list[float] | None) -> str:
     if share is None or share != share or feet is None:          # absent (no goal, older results) or nan (no stall)
         return "–"
     most = max(range(4), key=lambda f: feet[f])
-    return f"{100 * share:.1f} ({('FL', 'FR', 'RL', 'RR')[most]} {100 * feet[most]:.0f})"
+    return f"{100 * share:.1f}" + (f" ({('FL', 'FR', 'RL', 'RR')[most]} {100 * feet[most]:.0f})" if feet[most] > 0
+                                   else "")
 
 
 def plot_success_vs_rise(results: dict, sweep: str, path: Path) -> None:

@@ -125,7 +125,6 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
     rec: dict[str, list[torch.Tensor]] = {k: [] for k in ("x", "term", "cmd", "v", keys.V_HAT, "calf", "dist", "h",
                                                            keys.H_HAT, keys.Z_P, keys.Z_E, keys.Z_PE, "foot_h",
                                                            "overflow", "foot_contact", "at_riser")}
-    reach = cfg.env.rewards.feet_stub_reach
     for t in range(steps):
         hold_heading(base)
         td = policy(td)
@@ -139,9 +138,8 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
         nxt = td["next"]
         feet = base.sim.site_pos()[:, base.index.foot_sites]                            # [N, 4, 3]
         contact = base.sim.sensordata()[:, base.index.sensor_foot] > 0                  # [N, 4]
-        yaw = yaw_of(base.sim.qpos()[:, 3:7])
-        rec["at_riser"].append(R.feet_at_riser(feet, contact, torch.stack((yaw.cos(), yaw.sin()), -1),
-                                               base.terrain_height, reach))             # [N, 4] toes at a riser
+        rec["at_riser"].append(R.feet_at_riser(feet, contact, R.heading_xy(base.sim.qpos()[:, 3:7]),
+                                               base.terrain_height))                    # [N, 4], a fixed reach
         if keep_records:
             rec["foot_h"].append(feet[..., 2] - base.terrain_height(feet[..., :2]))
             rec["foot_contact"].append(contact)
@@ -187,8 +185,8 @@ def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
         out["goal_time"] = M.goal_time(r["x"], term, sc.goal_x, dt)                # [N] s, inf: never
         course_from = sc.tile.start_offset if sc.tile.kind in ("linear_stairs", "ramp") else 0.0   # first edge [m]
         out["stall_share"] = M.stall_share(r["v"][..., 0], r["x"], term, course_from, sc.goal_x)
-        out["stalled_at_riser"], at_riser_feet = M.stalled_at_riser(r["at_riser"], r["v"][..., 0], r["x"], term,
-                                                                    course_from, sc.goal_x)
+        out["stalled_at_riser"], out["stalled_at_riser_feet"] = M.stalled_at_riser(
+            r["at_riser"], r["v"][..., 0], r["x"], term, course_from, sc.goal_x)               # [N], [N, 4]
     else:
         out["success"] = ~out["fell"]
     summary = {
@@ -208,5 +206,5 @@ def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
         summary["goal_time_median"] = float(t.median())       # over all robots: inf when fewer than half arrive
         summary["stall_share_mean"] = float(out["stall_share"].nanmean())
         summary["stalled_at_riser_mean"] = float(out["stalled_at_riser"].nanmean())     # nan: none stalled
-        summary["stalled_at_riser_feet"] = [float(v) for v in at_riser_feet]            # FL, FR, RL, RR, pooled
+        summary["stalled_at_riser_feet"] = [float(v) for v in out["stalled_at_riser_feet"].nanmean(0)]  # FL..RR
     return {"per_robot": out, "summary": summary}

@@ -57,3 +57,20 @@ def test_zero_weight_terms_are_not_computed_and_set_weights_rescales() -> None:
         terms.set_weights({"nope": 1.0})
     with pytest.raises(ValueError, match="no function in the registry"):
         RewardTerms(cfg, 0.02, 2, torch.device("cpu"), terms={})
+
+
+def test_the_stub_term_reads_foot_contacts_and_the_heading() -> None:
+    """A 15 cm riser along +y at y = 1.0 m, every foot touching the terrain 3 cm before it: the term counts the 4
+    toes of a robot heading +y (yaw 90 deg) and none of one heading +x, nor of a robot whose feet are in the air."""
+    x = inputs(3)
+    x.feet = torch.tensor([0.0, 0.97, 0.023]).expand(3, 4, 3).clone()                  # [N, 4, 3] foot centres
+    x.contact = torch.tensor([[True] * 4, [True] * 4, [False] * 4])
+    half = math.sqrt(0.5)
+    x.qpos[:, 3:7] = torch.tensor([[half, 0.0, 0.0, half], [1.0, 0.0, 0.0, 0.0], [half, 0.0, 0.0, half]])
+    x.terrain_height = lambda xy: torch.where(xy[..., 1] >= 1.0, 0.15, 0.0)
+    assert torch.allclose(x.heading_xy, torch.tensor([[0.0, 1.0], [1.0, 0.0], [0.0, 1.0]]), atol=1e-6)
+    cfg = RewardCfg(**(ZERO | {"feet_stub": -0.5}))
+    assert REWARD_TERMS["feet_stub"](x, cfg).tolist() == [4.0, 0.0, 0.0]
+    terms = RewardTerms(cfg, 0.02, 3, torch.device("cpu"))
+    assert terms(x).tolist() == pytest.approx([-0.5 * 0.02 * 4, 0.0, 0.0])
+

@@ -155,11 +155,11 @@ def test_feet_at_riser_and_the_stub_cost_hand_computed():
     ground = lambda xy: torch.where(xy[..., 0] >= 1.0, 0.15, 0.0)                      # noqa: E731  step at 1.0 m
     feet = torch.tensor([[[0.97, 0.0, 0.023],       # toe at the riser: terrain 4 cm ahead (x = 1.01) is 15 cm up
                           [0.80, 0.0, 0.023],       # mid-tread: flat 4 cm ahead
-                          [0.97, 0.0, 0.20],        # in the air above the step's top: ahead 0.15 < 0.20
+                          [0.97, 0.0, 0.20],        # touching, centre above the step's top: ahead 0.15 < 0.20
                           [0.97, 0.0, 0.023]]])     # at the riser but in the air (contact False)
     contact = torch.tensor([[True, True, True, False]])
     east = torch.tensor([[1.0, 0.0]])                                                  # heading +x
-    at = R.feet_at_riser(feet, contact, east, ground, reach=0.04)
+    at = R.feet_at_riser(feet, contact, east, ground)                                 # RISER_REACH = 0.04
     assert at.tolist() == [[True, False, False, False]]
     assert torch.equal(R.cost_feet_stub(at), torch.tensor([1.0]))
     west = torch.tensor([[-1.0, 0.0]])                                                 # facing away from the step
@@ -171,8 +171,9 @@ def test_feet_at_riser_and_the_stub_cost_hand_computed():
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 10_000), reach=st.floats(0.005, 0.2), slope=st.floats(-0.2, 0.2))
 def test_no_foot_on_a_plane_flatter_than_its_radius_over_the_reach_is_at_a_riser(seed, reach, slope):
-    """On a plane z = slope * x every grounded foot centre sits 2.3 cm above it: the plane rises slope * reach <=
-    0.04 m over the reach, more than the radius only where |slope| * reach > 0.023."""
+    """On a plane z = slope * x every grounded foot centre sits 2.3 cm above it: along a heading the plane rises
+    slope * reach * cos(yaw) (at most 0.04 m) over the reach, and a foot is at a riser only where that exceeds the
+    radius."""
     g = torch.Generator().manual_seed(seed)
     xy = torch.rand(8, 4, 2, generator=g) * 4.0                                        # [N, 4, 2]
     plane = lambda p: slope * p[..., 0]                                                # noqa: E731
@@ -187,8 +188,9 @@ def test_no_foot_on_a_plane_flatter_than_its_radius_over_the_reach_is_at_a_riser
 
 
 def test_reward_cfg_rejects_a_stub_reach_out_of_range_by_name():
-    with pytest.raises(ValueError, match="feet_stub_reach"):
-        R.RewardCfg(feet_stub_reach=0.0)
+    for reach in (0.0, 0.21):
+        with pytest.raises(ValueError, match="feet_stub_reach"):
+            R.RewardCfg(feet_stub_reach=reach)
     with pytest.raises(ValueError, match="feet_stub"):
         R.RewardCfg(feet_stub=1.0)                                                     # a cost: weight <= 0
     assert "feet_stub_reach" not in R.RewardCfg().term_names and "feet_stub" in R.RewardCfg().term_names

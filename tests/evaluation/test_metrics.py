@@ -48,18 +48,21 @@ def test_goal_time_and_stall_share_hand_cases() -> None:
 
 
 def test_stalled_at_riser_hand_case() -> None:
-    """The stall_share case's records, two feet: robot 0 stalls at t = 2 with foot 1 at a riser, robot 1 stalls at
-    t = 1 (its fall step) with no foot at one, robot 2 never reaches the course."""
+    """The stall_share case's records, two feet: robot 0 stalls at t = 2 with both feet at a riser, robot 1 stalls
+    at t = 1 (its fall step) with no foot at one and is past its fall at t = 2, robot 2 never reaches the course."""
     term = torch.tensor([[0, 0, 0], [0, 1, 0], [0, 1, 0], [0, 0, 0]], dtype=torch.bool)   # [T=4, N=3]
     x = torch.tensor([[0.0, 0.0, 0.0], [1.0, 2.0, 0.5], [2.0, 2.0, 0.5], [3.0, 3.0, 0.5]])
     v = torch.tensor([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.05, 0.0, 0.0], [1.0, 0.0, 0.0]])
     at = torch.zeros(4, 3, 2, dtype=torch.bool)                                        # [T, N, F]
-    at[2, 0, 1] = True                                                                 # robot 0's stalled step
+    at[2, 0] = True                                                                    # robot 0's stalled step
     at[1, 0, 0] = True                                                                 # robot 0 moving: not counted
+    at[2, 1] = True                                                                    # robot 1 after its fall
     at[0, 1, 0] = True                                                                 # before the course
-    per_robot, per_foot = M.stalled_at_riser(at, v, x, term, x_from=1.0, x_to=3.0)
-    assert per_robot[:2].tolist() == [1.0, 0.0] and per_robot[2].isnan()
-    assert per_foot.tolist() == [0.0, 0.5]                                             # 1 of the 2 stalled steps
+    share, feet = M.stalled_at_riser(at, v, x, term, x_from=1.0, x_to=3.0)
+    assert share[:2].tolist() == [1.0, 0.0] and share[2].isnan()
+    assert feet[:2].tolist() == [[1.0, 1.0], [0.0, 0.0]] and feet[2].isnan().all()    # the step counts per foot
+    moving = torch.ones(4, 3)                                                          # nothing stalls: nan
+    assert all(t.isnan().all() for t in M.stalled_at_riser(at, moving, x, term, x_from=1.0, x_to=3.0))
 
 
 def test_goal_time_agrees_with_success() -> None:
@@ -200,6 +203,27 @@ def test_the_recipes_start_flags_default_to_the_protocol_and_refuse_a_spread_out
     assert parsed_starts(p.parse_args([])) == protocol_starts()
     line = parsed_starts(p.parse_args(["--start-yaw", "0", "--start-joint-noise", "0"]))
     assert line == {"yaw": 0.0, "joint_noise": 0.0} and start_flags(line) == "--start-yaw 0 --start-joint-noise 0"
-    assert p.parse_args(start_flags(protocol_starts()).split()).start_yaw == 0.15           # the flags parse back
+    assert parsed_starts(p.parse_args(start_flags(protocol_starts()).split())) == protocol_starts()   # round trip
     with pytest.raises(SystemExit, match="--start-yaw / --start-joint-noise: start yaw must be in"):
         parsed_starts(p.parse_args(["--start-yaw", "4"]))
+
+
+def test_the_report_shows_the_riser_share_and_reads_older_results() -> None:
+    """report.markdown's riser column: the share and its top foot; '–' for results written before it, for no stall
+    (nan) and for scenarios without a goal; no bracket when no foot was at a riser."""
+    from dwqpp.evaluation.report import markdown
+
+    row = {"success_rate": 0.5, "fall_rate": 0.0, "distance_mean_std": [2.0, 0.1],
+           "calf_collisions_mean_std": [1.0, 0.5], "track_err_mean": 0.2, "est_err_xyz": [0.1, 0.1, 0.1],
+           "recon_err_mean": 0.03, "box_overflow_rate": 0.0,
+           "goal_time_median": 8.0, "stall_share_mean": 0.4}
+    cases = {"a": row | {"stalled_at_riser_mean": 0.9, "stalled_at_riser_feet": [0.0, 0.2, 0.85, 0.0]},
+             "b": row, "c": row | {"stalled_at_riser_mean": float("nan"), "stalled_at_riser_feet": [float("nan")] * 4},
+             "d": row | {"stalled_at_riser_mean": 0.0, "stalled_at_riser_feet": [0.0] * 4}}
+    results = {"robots": 4, "seed": 0, "sets": {"s": ["stairs"]},
+               "checkpoints": {n: {"stairs": r} for n, r in cases.items()}}
+    md = markdown(results, "cmd")
+    assert "| a | stairs | 0.200 | 0.100 | 0.100 | 0.100 | 0.030 | 0.0 | 8.00 | 40.0 | 90.0 (RL 85) |" in md
+    assert "| b | stairs |" in md and md.split("| b | stairs |")[1].split("\n")[0].endswith("| 40.0 | – |")
+    assert md.split("| c | stairs |")[1].split("\n")[0].endswith("| 40.0 | – |")
+    assert md.split("| d | stairs |")[1].split("\n")[0].endswith("| 40.0 | 0.0 |")
