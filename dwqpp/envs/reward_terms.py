@@ -18,6 +18,7 @@ from torch import Tensor
 
 from dwqpp.envs import rewards as R
 from dwqpp.envs.observations import all_finite
+from dwqpp.envs.rotations import heading_xy as _heading_xy
 
 
 @dataclass(eq=False)
@@ -65,7 +66,7 @@ class RewardInputs:
     @cached_property
     def heading_xy(self) -> Tensor:
         """[N, 2] unit vector of the base's heading on the ground plane."""
-        return R.heading_xy(self.qpos[:, 3:7])
+        return _heading_xy(self.qpos[:, 3:7])
 
     def foot_height(self, lookahead: float) -> Tensor:
         """[N, 4] foot heights for the clearance term (R.foot_clearance_height)."""

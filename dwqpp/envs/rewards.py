@@ -14,8 +14,6 @@ from dataclasses import dataclass, fields
 import torch
 from torch import Tensor
 
-from dwqpp.envs.rotations import yaw_of
-
 
 def reward_lin_vel_tracking(cmd_xy: Tensor, v_xy: Tensor) -> Tensor:
     """exp(-4 ||v^cmd_xy - v_xy||^2). [N, 2] x2 -> [N]."""
@@ -161,18 +159,12 @@ def cost_collision(count: Tensor) -> Tensor:
 RISER_REACH = 0.04    # [m] ahead of a foot's centre where feet_at_riser looks (RewardCfg's and the evaluation's)
 
 
-def heading_xy(quat: Tensor) -> Tensor:
-    """Unit vector of the base's heading on the ground plane. quat [N, 4] (w, x, y, z) -> [N, 2]."""
-    yaw = yaw_of(quat)
-    return torch.stack((yaw.cos(), yaw.sin()), -1)
-
-
 def feet_at_riser(feet: Tensor, contact: Tensor, heading: Tensor, height: Callable[[Tensor], Tensor],
                   reach: float = RISER_REACH) -> Tensor:
     """Feet touching the terrain with the terrain ``reach`` ahead of them, along the base's heading, above their
     centre: a toe at a riser taller than the foot's radius. feet [N, F, 3] (foot centres), contact [N, F] bool,
-    heading [N, 2] unit vectors (:func:`heading_xy`), ``height`` maps xy [..., 2] -> [...] (the env's exact terrain
-    height) -> [N, F] bool.
+    heading [N, 2] unit vectors (``dwqpp.envs.rotations.heading_xy``), ``height`` maps xy [..., 2] -> [...] (the
+    env's exact terrain height) -> [N, F] bool.
 
     How a stalled robot stands on a flight it cannot climb (docs/experiments.md, "Where are the feet of a stalled
     robot?"): a toe pressed against the next riser, which a foot placed mid-tread does not touch. The test also

@@ -42,6 +42,13 @@ def yaw_of(q: Tensor) -> Tensor:
     return torch.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
 
 
+def heading_xy(q: Tensor) -> Tensor:
+    """Unit vector (cos psi, sin psi) of the body x axis projected on the ground plane (:func:`yaw_of`).
+    [..., 4] -> [..., 2]."""
+    yaw = yaw_of(q)
+    return torch.stack((yaw.cos(), yaw.sin()), -1)
+
+
 def quat_from_euler(roll: Tensor, pitch: Tensor, yaw: Tensor) -> Tensor:
     """q = Rz(yaw) Ry(pitch) Rx(roll) as (w, x, y, z). [...] x 3 -> [..., 4]."""
     cr, sr = torch.cos(roll / 2), torch.sin(roll / 2)

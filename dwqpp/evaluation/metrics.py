@@ -57,10 +57,16 @@ def stall_share(v_x: Tensor, progress_x: Tensor, terminated: Tensor, x_from: flo
     Tells a robot that climbs slowly but steadily from one that stops and goes (stairs: the share of the flight
     spent standing). v_x, progress_x, terminated [T, N] -> [N]; nan for robots never on the course.
     """
-    on = on_course(progress_x, terminated, x_from, x_to)                                # [T, N]
-    n_on = on.sum(0)
-    stalled = (on & (v_x < threshold)).sum(0)
+    n_on = on_course(progress_x, terminated, x_from, x_to).sum(0)                      # [N]
+    stalled = stalled_on_course(v_x, progress_x, terminated, x_from, x_to, threshold).sum(0)
     return torch.where(n_on > 0, stalled.float() / n_on.clamp(min=1), torch.full(n_on.shape, torch.nan))
+
+
+def stalled_on_course(v_x: Tensor, progress_x: Tensor, terminated: Tensor, x_from: float, x_to: float,
+                      threshold: float = 0.1) -> Tensor:
+    """[T, N] True on the alive course steps (:func:`on_course`) with v_x below ``threshold`` m/s: the steps
+    :func:`stall_share` counts as stalled."""
+    return on_course(progress_x, terminated, x_from, x_to) & (v_x < threshold)
 
 
 def stalled_at_riser(at_riser: Tensor, v_x: Tensor, progress_x: Tensor, terminated: Tensor, x_from: float,
@@ -71,7 +77,7 @@ def stalled_at_riser(at_riser: Tensor, v_x: Tensor, progress_x: Tensor, terminat
     at_riser [T, N, F] bool, v_x, progress_x, terminated [T, N] -> ([N], [N, F]); nan for robots that never stalled
     on the course. A step with two feet at a riser counts once in the first, once per foot in the second.
     """
-    stalled = on_course(progress_x, terminated, x_from, x_to) & (v_x < threshold)      # [T, N]
+    stalled = stalled_on_course(v_x, progress_x, terminated, x_from, x_to, threshold)  # [T, N]
     n = stalled.sum(0).float()                                                          # [N]
     share_any = (stalled & at_riser.any(-1)).sum(0) / n.clamp(min=1)
     share_feet = (stalled[..., None] & at_riser).sum(0) / n.clamp(min=1)[:, None]       # [N, F]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import matplotlib
@@ -91,7 +92,7 @@ def markdown(results: dict, command: str) -> str:
 
 def _riser_cell(share: float | None, feet: list[float] | None) -> str:
     """Mean share of the stalled steps with a foot at a riser, and the foot that is there most (FL, FR, RL, RR)."""
-    if share is None or share != share or feet is None:          # absent (no goal, older results) or nan (no stall)
+    if share is None or math.isnan(share) or feet is None:       # absent (no goal, older results) or nan (no stall)
         return "–"
     most = max(range(4), key=lambda f: feet[f])
     return f"{100 * share:.1f}" + (f" ({('FL', 'FR', 'RL', 'RR')[most]} {100 * feet[most]:.0f})" if feet[most] > 0

@@ -17,7 +17,7 @@ from dwqpp.envs import rewards as R
 from dwqpp.envs.commands import CommandCfg
 from dwqpp.envs.quadruped import QuadrupedEnv
 from dwqpp.envs.randomization import RandomizationCfg
-from dwqpp.envs.rotations import yaw_of
+from dwqpp.envs.rotations import heading_xy, yaw_of
 from dwqpp.envs.sensors import SensorCfg
 from dwqpp.envs.terrain import TerrainCfg, single_tile_terrain
 from dwqpp.evaluation import metrics as M
@@ -138,7 +138,7 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
         nxt = td["next"]
         feet = base.sim.site_pos()[:, base.index.foot_sites]                            # [N, 4, 3]
         contact = base.sim.sensordata()[:, base.index.sensor_foot] > 0                  # [N, 4]
-        rec["at_riser"].append(R.feet_at_riser(feet, contact, R.heading_xy(base.sim.qpos()[:, 3:7]),
+        rec["at_riser"].append(R.feet_at_riser(feet, contact, heading_xy(base.sim.qpos()[:, 3:7]),
                                                base.terrain_height))                    # [N, 4], a fixed reach
         if keep_records:
             rec["foot_h"].append(feet[..., 2] - base.terrain_height(feet[..., :2]))
