@@ -83,20 +83,25 @@ def markdown(results: dict, command: str) -> str:
                     over = 100 * r.get("box_overflow_rate", float("nan"))      # absent in results of older versions
                     goal = f"{r['goal_time_median']:.2f}" if "goal_time_median" in r else "–"   # inf: < half arrive
                     stall = f"{100 * r['stall_share_mean']:.1f}" if "stall_share_mean" in r else "–"
-                    riser = _riser_cell(r.get("stalled_at_riser_mean"), r.get("stalled_at_riser_feet"))
+                    riser = _riser_cell(r.get("stalled_at_riser_mean"), r.get("stalled_at_riser_feet"), r.get("feet"))
                     lines.append(f"| {n} | {s} | {r['track_err_mean']:.3f} | {e[0]:.3f} | {e[1]:.3f} | {e[2]:.3f} | "
                                  f"{r['recon_err_mean']:.3f} | {over:.1f} | {goal} | {stall} | {riser} |")
             lines.append("")
     return "\n".join(lines)
 
 
-def _riser_cell(share: float | None, feet: list[float] | None) -> str:
-    """Mean share of the stalled steps with a foot at a riser, and the foot that is there most (FL, FR, RL, RR)."""
+def _riser_cell(share: float | None, feet: list[float] | None, names: list[str] | None) -> str:
+    """Mean share of the stalled steps with a foot at a riser, and the foot that is there most (by the run's foot
+    names; results written before they were recorded are the Go1's, in its order FL, FR, RL, RR)."""
     if share is None or math.isnan(share) or feet is None:       # absent (no goal, older results) or nan (no stall)
         return "–"
-    most = max(range(4), key=lambda f: feet[f])
-    return f"{100 * share:.1f}" + (f" ({('FL', 'FR', 'RL', 'RR')[most]} {100 * feet[most]:.0f})" if feet[most] > 0
+    names = names or _GO1_FEET
+    most = max(range(len(feet)), key=lambda f: feet[f])
+    return f"{100 * share:.1f}" + (f" ({names[most].removesuffix('_foot')} {100 * feet[most]:.0f})" if feet[most] > 0
                                    else "")
+
+
+_GO1_FEET = ["FL", "FR", "RL", "RR"]
 
 
 def plot_success_vs_rise(results: dict, sweep: str, path: Path) -> None:

@@ -157,7 +157,7 @@ def run_scenario(cfg: TrainCfg, policy: Policy, sc: Scenario, *, num_robots: int
                                else torch.full_like(td[layout.HEIGHT_SCAN], math.nan))
         td = nxt
     r = {k: torch.stack(v) for k, v in rec.items() if v}               # [T, N, ...]
-    out = summarize(sc, r, base.dt)
+    out = summarize(sc, r, base.dt, feet=base.cfg.robot.foot_sites)
     if keep_records:
         out["records"] = r
     return out
@@ -169,8 +169,9 @@ def hold_heading(base: QuadrupedEnv) -> None:
     base.task.commands[:, 2] = (-0.5 * torch.atan2(yaw.sin(), yaw.cos())).clamp(-1.0, 1.0)
 
 
-def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
-    """Reduce [T, N] records to per-robot metrics and the scenario's table row."""
+def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float, feet: tuple[str, ...] = ()) -> dict:
+    """Reduce [T, N] records to per-robot metrics and the scenario's table row; ``feet``: the robot's foot names,
+    in the order of the records' foot axis (the row names its per-foot figures with them)."""
     term = r["term"]
     out = {
         "fell": M.fell(term),
@@ -206,5 +207,6 @@ def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float) -> dict:
         summary["goal_time_median"] = float(t.median())       # over all robots: inf when fewer than half arrive
         summary["stall_share_mean"] = float(out["stall_share"].nanmean())
         summary["stalled_at_riser_mean"] = float(out["stalled_at_riser"].nanmean())     # nan: none stalled
-        summary["stalled_at_riser_feet"] = [float(v) for v in out["stalled_at_riser_feet"].nanmean(0)]  # FL..RR
+        summary["stalled_at_riser_feet"] = [float(v) for v in out["stalled_at_riser_feet"].nanmean(0)]  # [4]
+        summary["feet"] = list(feet)
     return {"per_robot": out, "summary": summary}

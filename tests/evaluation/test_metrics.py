@@ -127,6 +127,18 @@ def test_summary_has_every_figure() -> None:
     assert abs(s["box_overflow_rate"] - 1 / 3) < 1e-6
 
 
+def test_the_summary_names_the_feet_of_its_per_foot_figures() -> None:
+    """A stairs row carries the run's foot names beside its per-foot riser shares, in the records' foot order."""
+    T, N = 4, 2
+    rec = {"x": torch.full((T, N), 2.0), "term": torch.zeros(T, N, dtype=torch.bool), "cmd": torch.zeros(T, N, 2),
+           "v": torch.zeros(T, N, 3), "v_hat": torch.zeros(T, N, 3), "calf": torch.zeros(T, N),
+           "dist": torch.zeros(T, N), "h": torch.zeros(T, N, 187), "h_hat": torch.zeros(T, N, 187),
+           "overflow": torch.zeros(T, N), "at_riser": torch.tensor([False, False, True, False]).expand(T, N, 4)}
+    names = ("front_left", "front_right", "hind_left", "hind_right")
+    s = summarize(S.linear_stairs(0.15), rec, 0.02, feet=names)["summary"]
+    assert s["feet"] == list(names) and s["stalled_at_riser_feet"] == [0.0, 0.0, 1.0, 0.0]
+
+
 def test_scenarios_run_under_nominal_or_randomized_physics_as_asked() -> None:
     from dwqpp.envs.randomization import nominal_physics
 
@@ -209,8 +221,9 @@ def test_the_recipes_start_flags_default_to_the_protocol_and_refuse_a_spread_out
 
 
 def test_the_report_shows_the_riser_share_and_reads_older_results() -> None:
-    """report.markdown's riser column: the share and its top foot; '–' for results written before it, for no stall
-    (nan) and for scenarios without a goal; no bracket when no foot was at a riser."""
+    """report.markdown's riser column: the share and its top foot (by the run's foot names, the Go1's for results
+    without them); '–' for results written before it, for no stall (nan) and for scenarios without a goal; no bracket
+    when no foot was at a riser."""
     from dwqpp.evaluation.report import markdown
 
     row = {"success_rate": 0.5, "fall_rate": 0.0, "distance_mean_std": [2.0, 0.1],
@@ -219,7 +232,9 @@ def test_the_report_shows_the_riser_share_and_reads_older_results() -> None:
            "goal_time_median": 8.0, "stall_share_mean": 0.4}
     cases = {"a": row | {"stalled_at_riser_mean": 0.9, "stalled_at_riser_feet": [0.0, 0.2, 0.85, 0.0]},
              "b": row, "c": row | {"stalled_at_riser_mean": float("nan"), "stalled_at_riser_feet": [float("nan")] * 4},
-             "d": row | {"stalled_at_riser_mean": 0.0, "stalled_at_riser_feet": [0.0] * 4}}
+             "d": row | {"stalled_at_riser_mean": 0.0, "stalled_at_riser_feet": [0.0] * 4},
+             "e": row | {"stalled_at_riser_mean": 0.5, "stalled_at_riser_feet": [0.5, 0.0, 0.0, 0.0],
+                         "feet": ["front_left_foot", "front_right_foot", "hind_left_foot", "hind_right_foot"]}}
     results = {"robots": 4, "seed": 0, "sets": {"s": ["stairs"]},
                "checkpoints": {n: {"stairs": r} for n, r in cases.items()}}
     md = markdown(results, "cmd")
@@ -227,3 +242,4 @@ def test_the_report_shows_the_riser_share_and_reads_older_results() -> None:
     assert "| b | stairs |" in md and md.split("| b | stairs |")[1].split("\n")[0].endswith("| 40.0 | – |")
     assert md.split("| c | stairs |")[1].split("\n")[0].endswith("| 40.0 | – |")
     assert md.split("| d | stairs |")[1].split("\n")[0].endswith("| 40.0 | 0.0 |")
+    assert md.split("| e | stairs |")[1].split("\n")[0].endswith("| 40.0 | 50.0 (front_left 50) |")   # the run's names
