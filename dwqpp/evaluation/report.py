@@ -90,6 +90,9 @@ def markdown(results: dict, command: str) -> str:
     return "\n".join(lines)
 
 
+_GO1_FEET = ["FL", "FR", "RL", "RR"]       # the feet of results written before they named theirs
+
+
 def _riser_cell(share: float | None, feet: list[float] | None, names: list[str] | None) -> str:
     """Mean share of the stalled steps with a foot at a riser, and the foot that is there most (by the run's foot
     names; results written before they were recorded are the Go1's, in its order FL, FR, RL, RR)."""
@@ -99,9 +102,6 @@ def _riser_cell(share: float | None, feet: list[float] | None, names: list[str] 
     most = max(range(len(feet)), key=lambda f: feet[f])
     return f"{100 * share:.1f}" + (f" ({names[most].removesuffix('_foot')} {100 * feet[most]:.0f})" if feet[most] > 0
                                    else "")
-
-
-_GO1_FEET = ["FL", "FR", "RL", "RR"]
 
 
 def plot_success_vs_rise(results: dict, sweep: str, path: Path) -> None:
