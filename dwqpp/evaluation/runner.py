@@ -207,6 +207,6 @@ def summarize(sc: Scenario, r: dict[str, torch.Tensor], dt: float, feet: tuple[s
         summary["goal_time_median"] = float(t.median())       # over all robots: inf when fewer than half arrive
         summary["stall_share_mean"] = float(out["stall_share"].nanmean())
         summary["stalled_at_riser_mean"] = float(out["stalled_at_riser"].nanmean())     # nan: none stalled
-        summary["stalled_at_riser_feet"] = [float(v) for v in out["stalled_at_riser_feet"].nanmean(0)]  # [4]
+        summary["stalled_at_riser_feet"] = [float(v) for v in out["stalled_at_riser_feet"].nanmean(0)]  # [F]
         summary["feet"] = list(feet)
     return {"per_robot": out, "summary": summary}

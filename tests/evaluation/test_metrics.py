@@ -116,12 +116,18 @@ def test_calf_collisions_counted_on_a_planted_contact() -> None:
     assert out["calf_collisions"][0] >= 4 and out["calf_collisions"][1] == 0
 
 
+def _records(T: int, N: int, **given: torch.Tensor) -> dict[str, torch.Tensor]:
+    """A run's [T, N, ...] records as run_scenario stacks them: standing robots, nothing estimated, except ``given``."""
+    return {"x": torch.zeros(T, N), "term": torch.zeros(T, N, dtype=torch.bool), "cmd": torch.zeros(T, N, 2),
+            "v": torch.zeros(T, N, 3), "v_hat": torch.zeros(T, N, 3), "calf": torch.zeros(T, N),
+            "dist": torch.zeros(T, N), "h": torch.zeros(T, N, 187), "h_hat": torch.zeros(T, N, 187),
+            "overflow": torch.zeros(T, N)} | given
+
+
 def test_summary_has_every_figure() -> None:
     T, N = 5, 3
-    rec = {"x": torch.zeros(T, N), "term": torch.zeros(T, N, dtype=torch.bool), "cmd": torch.zeros(T, N, 2),
-           "v": torch.zeros(T, N, 3), "v_hat": torch.ones(T, N, 3), "calf": torch.zeros(T, N),
-           "dist": torch.zeros(T, N), "h": torch.zeros(T, N, 187), "h_hat": torch.full((T, N, 187), 0.5),
-           "overflow": torch.tensor([0.0, 2.0, 0.0]).expand(T, N)}
+    rec = _records(T, N, v_hat=torch.ones(T, N, 3), h_hat=torch.full((T, N, 187), 0.5),
+                   overflow=torch.tensor([0.0, 2.0, 0.0]).expand(T, N))
     s = summarize(S.flat(), rec, 0.02)["summary"]
     assert s["success_rate"] == 1.0 and s["est_err_xyz"] == [1.0, 1.0, 1.0] and abs(s["recon_err_mean"] - 0.5) < 1e-6
     assert abs(s["box_overflow_rate"] - 1 / 3) < 1e-6
@@ -130,10 +136,7 @@ def test_summary_has_every_figure() -> None:
 def test_the_summary_names_the_feet_of_its_per_foot_figures() -> None:
     """A stairs row carries the run's foot names beside its per-foot riser shares, in the records' foot order."""
     T, N = 4, 2
-    rec = {"x": torch.full((T, N), 2.0), "term": torch.zeros(T, N, dtype=torch.bool), "cmd": torch.zeros(T, N, 2),
-           "v": torch.zeros(T, N, 3), "v_hat": torch.zeros(T, N, 3), "calf": torch.zeros(T, N),
-           "dist": torch.zeros(T, N), "h": torch.zeros(T, N, 187), "h_hat": torch.zeros(T, N, 187),
-           "overflow": torch.zeros(T, N), "at_riser": torch.tensor([False, False, True, False]).expand(T, N, 4)}
+    rec = _records(T, N, x=torch.full((T, N), 2.0), at_riser=torch.tensor([False, False, True, False]).expand(T, N, 4))
     names = ("front_left", "front_right", "hind_left", "hind_right")
     s = summarize(S.linear_stairs(0.15), rec, 0.02, feet=names)["summary"]
     assert s["feet"] == list(names) and s["stalled_at_riser_feet"] == [0.0, 0.0, 1.0, 0.0]
